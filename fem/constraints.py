@@ -1,0 +1,225 @@
+"""Boundary conditions and rigid mounts as one reduction ``u_full = T q``.
+
+Edge conditions per named boundary:
+
+- ``clamped``: all five DOFs fixed (u, v, w, rx, ry).
+- ``simply_supported`` ("hard", Reddy's SS-1 generalised to any edge
+  direction): w = 0, the in-plane displacement along the edge = 0, the
+  rotation-vector component along the in-plane edge normal = 0 (no
+  twisting of the edge); free: the rotation about the edge line (bending
+  rotation) and the in-plane displacement normal to the edge.
+- ``free``: nothing.
+
+At a node shared by edges of different directions the constraints
+combine (a simply supported corner has u = v = w = rx = ry = 0).
+
+The reduced coordinates ``q`` are the remaining plate DOFs followed by the
+6 reference DOFs ``[ux, uy, uz, rx, ry, rz]`` of each mount, in mount order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import Basis, Mesh
+
+from .element import RX, RY, U, V, W
+from .mounts import Footprint, rigid_spider
+
+EDGE_CONDITIONS = ("clamped", "simply_supported", "free")
+
+
+@dataclass
+class Reduction:
+    """``u_full = T @ q``; ``mount_index[k]`` are the 6 q-indices of mount k."""
+
+    T: sp.csr_matrix
+    mount_index: list[np.ndarray]
+    mount_nodes: list[np.ndarray]
+    labels: list[str]
+
+    @property
+    def n(self) -> int:
+        return self.T.shape[1]
+
+    def reduce(self, A: sp.spmatrix) -> sp.csr_matrix:
+        """``T^T A T`` (sparse)."""
+        return (self.T.T @ A @ self.T).tocsr()
+
+    @property
+    def mount_dofs(self) -> np.ndarray:
+        """All mount reference DOF indices in q, [6 * n_mounts]."""
+        return np.concatenate(self.mount_index) if self.mount_index else np.zeros(0, dtype=int)
+
+
+def _edge_tangents(mesh: Mesh, basis: Basis, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Scalar node indices on boundary ``name`` and their unit edge tangents [n, 2]."""
+    facets = mesh.boundaries[name]
+    p0 = mesh.p[:, mesh.facets[0, facets]]
+    p1 = mesh.p[:, mesh.facets[1, facets]]
+    t = p1 - p0
+    t /= np.linalg.norm(t, axis=0)
+    verts = mesh.facets[:, facets]
+    mid = basis.facet_dofs[0, facets]  # Q9: one midside node per facet
+    nodes = np.stack([basis.nodal_dofs[0, verts[0]], basis.nodal_dofs[0, verts[1]], mid], axis=1).ravel()
+    tangents = np.repeat(t.T, 3, axis=0)
+    return np.asarray(nodes, dtype=np.int64), np.asarray(tangents)
+
+
+def _free_direction(constraints: list[np.ndarray]) -> np.ndarray | None | bool:
+    """For a 2-vector DOF pair with constraint vectors: True = free, None = fixed, else the free unit direction."""
+    if not constraints:
+        return True
+    C = np.asarray(constraints)
+    _, s, vt = np.linalg.svd(C)
+    rank = int(np.sum(s > 1e-8 * s[0]))
+    if rank >= 2:
+        return None
+    return vt[1]
+
+
+def build_reduction(
+    mesh: Mesh,
+    basis: Basis,
+    edges: dict[str, str],
+    footprints: list[Footprint],
+    thickness: float,
+) -> Reduction:
+    """The reduction for edge conditions ``edges`` (boundary name -> condition) and mounts."""
+    N = basis.N
+    for name, cond in edges.items():
+        if cond not in EDGE_CONDITIONS:
+            raise ValueError(f"boundary.edges.{name}: must be one of {EDGE_CONDITIONS}, got {cond!r}")
+        if name not in mesh.boundaries:
+            raise ValueError(
+                f"boundary.edges.{name}: the mesh has no boundary named '{name}' "
+                f"(named boundaries: {sorted(mesh.boundaries)})"
+            )
+
+    fixed = np.zeros((5, N), dtype=bool)
+    uv_c: dict[int, list[np.ndarray]] = {}
+    rot_c: dict[int, list[np.ndarray]] = {}
+    constrained_by: dict[int, str] = {}
+    for name, cond in edges.items():
+        if cond == "free":
+            continue
+        nodes, tang = _edge_tangents(mesh, basis, name)
+        for node, t in zip(nodes, tang):
+            constrained_by.setdefault(node, name)
+            if cond == "clamped":
+                fixed[:, node] = True
+            else:  # simply supported
+                fixed[W, node] = True
+                normal = np.array([t[1], -t[0]])
+                uv_c.setdefault(node, []).append(t)  # no displacement along the edge
+                rot_c.setdefault(node, []).append(normal)  # no rotation about the edge normal
+
+    # mounts
+    xy = basis.doflocs
+    tol = 1e-9 * max(np.ptp(mesh.p[0]), np.ptp(mesh.p[1]))
+    slaved = -np.ones(N, dtype=np.int64)
+    mount_nodes = []
+    for k, fp in enumerate(footprints):
+        _check_inside_plate(mesh, fp, k, tol)
+        inside = np.flatnonzero(fp.contains(xy, tol))
+        _check_resolved(mesh, fp, k, tol)
+        clash = [int(n) for n in inside if n in constrained_by]
+        if clash:
+            raise ValueError(
+                f"mounts[{k}] ('{fp.name}'): the footprint reaches the constrained boundary "
+                f"'{constrained_by[clash[0]]}'; move or shrink the mount"
+            )
+        if (slaved[inside] >= 0).any():
+            other = footprints[int(slaved[inside][slaved[inside] >= 0][0])].name
+            raise ValueError(f"mounts[{k}] ('{fp.name}'): footprint overlaps mount '{other}'")
+        slaved[inside] = k
+        mount_nodes.append(inside)
+
+    rows, cols, vals = [], [], []
+    col = 0
+
+    def add(r: int, c: int, v: float) -> None:
+        rows.append(r)
+        cols.append(c)
+        vals.append(v)
+
+    for node in range(N):
+        if slaved[node] >= 0:
+            continue
+        for pair, cons in (((U, V), uv_c.get(node, [])), ((RX, RY), rot_c.get(node, []))):
+            if any(fixed[f, node] for f in pair):
+                continue
+            d = _free_direction(cons)
+            if d is True:
+                for f in pair:
+                    add(f * N + node, col, 1.0)
+                    col += 1
+            elif d is not None:
+                add(pair[0] * N + node, col, float(d[0]))
+                add(pair[1] * N + node, col, float(d[1]))
+                col += 1
+        if not fixed[W, node]:
+            add(W * N + node, col, 1.0)
+            col += 1
+
+    mount_index = []
+    labels: list[str] = []
+    for k, fp in enumerate(footprints):
+        cols_k = np.arange(col, col + 6)
+        S = rigid_spider(xy[:, mount_nodes[k]], fp.center, thickness)
+        for i, node in enumerate(mount_nodes[k]):
+            for f in range(5):
+                for j in range(6):
+                    if S[i, f, j] != 0.0:
+                        add(f * N + node, int(cols_k[j]), float(S[i, f, j]))
+        mount_index.append(cols_k)
+        labels.extend(fp.labels())
+        col += 6
+
+    T = sp.coo_matrix((vals, (rows, cols)), shape=(5 * N, col)).tocsr()
+    return Reduction(T=T, mount_index=mount_index, mount_nodes=mount_nodes, labels=labels)
+
+
+def _check_inside_plate(mesh: Mesh, fp: Footprint, k: int, tol: float) -> None:
+    x0, x1, y0, y1 = fp.bounds()
+    px, py = mesh.p
+    if x0 < px.min() - tol or x1 > px.max() + tol or y0 < py.min() - tol or y1 > py.max() + tol:
+        raise ValueError(
+            f"mounts[{k}] ('{fp.name}'): footprint {fp.shape} of size {fp.size} m at {list(fp.center)} "
+            f"lies (partly) outside the plate [{px.min():g}, {px.max():g}] x [{py.min():g}, {py.max():g}] m"
+        )
+    # some element must lie in the footprint (not all of it in a hole)
+    inside_elem = _elements_inside(mesh, fp, tol)
+    if not inside_elem.any():
+        raise ValueError(f"mounts[{k}] ('{fp.name}'): no element of the mesh lies inside the footprint")
+
+
+def _elements_inside(mesh: Mesh, fp: Footprint, tol: float) -> np.ndarray:
+    corners = mesh.p[:, mesh.t]  # [2, 4, E]
+    inside = fp.contains(corners.reshape(2, -1), tol).reshape(corners.shape[1:])
+    return inside.all(axis=0)
+
+
+def _polygon_area(corners: np.ndarray) -> np.ndarray:
+    x, y = corners
+    return 0.5 * np.abs(np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0))
+
+
+def _check_resolved(mesh: Mesh, fp: Footprint, k: int, tol: float) -> None:
+    """At least 2 elements across the footprint and >= 50 % of its area covered by whole elements."""
+    inside = _elements_inside(mesh, fp, tol)
+    corners = mesh.p[:, mesh.t]
+    area = _polygon_area(corners[:, :, inside]).sum()
+    nominal = fp.size ** 2 if fp.shape == "square" else np.pi * fp.half ** 2
+    touching = fp.contains(corners.reshape(2, -1), tol).reshape(corners.shape[1:]).any(axis=0)
+    ext = np.maximum(np.ptp(corners[0], axis=0), np.ptp(corners[1], axis=0))[touching]
+    hmax = ext.max() if ext.size else np.inf
+    if hmax > 0.5 * fp.size + tol or area < 0.5 * nominal:
+        raise ValueError(
+            f"mounts[{k}] ('{fp.name}'): footprint of size {fp.size} m is not resolved by the mesh "
+            f"(largest element touching it {hmax:.4g} m, need <= {0.5 * fp.size:.4g} m, i.e. >= 2 elements "
+            f"across; whole elements cover {100 * area / nominal:.0f} % of it, need >= 50 %); refine the mesh "
+            "near the mount (mesh.footprint_elements, or the mesh file)"
+        )

@@ -1,0 +1,143 @@
+"""Receptance FRFs at selected DOFs: modal superposition with residual
+flexibility (production method) and a direct harmonic solve (reference).
+
+Damping models (``Damping``):
+
+- ``modal_ratio`` (default, zeta = 0.01): every retained mode has the
+  viscous modal damping ratio zeta,
+  ``H = sum_i phi_i phi_i^T / (w_i^2 - w^2 + 2 i zeta w_i w) + G_res``.
+  The direct reference uses the equivalent physical damping matrix of the
+  retained modes, ``C = (M Phi) diag(2 zeta w_i) (M Phi)^T``; truncated modes
+  are undamped in both methods.
+- ``loss_factor`` (eta): structural damping ``K (1 + i eta)``,
+  ``H = sum_i phi_i phi_i^T / (w_i^2 (1 + i eta) - w^2) + G_res / (1 + i eta)``;
+  the direct reference solves ``(K (1 + i eta) - w^2 M) u = f`` exactly.
+
+``G_res = G_static - Phi_m diag(1 / w_i^2) Phi_m^T`` is the static flexibility
+of the truncated modes at the output DOFs (m/N, rad/(N m)).
+Harmonic convention ``x(t) = Re{X e^{i w t}}``; arrays are ``[frequency, out, in]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from tqdm import tqdm
+
+DAMPING_MODELS = ("modal_ratio", "loss_factor")
+
+
+@dataclass(frozen=True)
+class Damping:
+    """``model`` in DAMPING_MODELS; ``value`` = zeta (modal_ratio) or eta (loss_factor), dimensionless."""
+
+    model: str = "modal_ratio"
+    value: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.model not in DAMPING_MODELS:
+            raise ValueError(f"damping.model must be one of {DAMPING_MODELS}, got {self.model!r}")
+        if not np.isfinite(self.value) or self.value < 0.0 or self.value >= 1.0:
+            raise ValueError(f"damping value must be in [0, 1) (dimensionless), got {self.value!r}")
+
+
+def static_flexibility(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
+    """``(K^-1)[dofs, dofs]`` by a sparse LU solve with len(dofs) right-hand sides."""
+    n = K.shape[0]
+    rhs = np.zeros((n, len(dofs)))
+    rhs[dofs, np.arange(len(dofs))] = 1.0
+    lu = spla.splu(sp.csc_matrix(K))
+    X = lu.solve(rhs)
+    if not np.all(np.isfinite(X)):
+        raise ValueError("the plate stiffness is singular (rigid-body freedom): support at least one edge")
+    G = X[dofs]
+    return 0.5 * (G + G.T)
+
+
+def residual_flexibility(G_static: np.ndarray, omega_n: np.ndarray, phi_out: np.ndarray) -> np.ndarray:
+    """Static flexibility of the truncated modes: ``G_static - Phi diag(1/w^2) Phi^T``.
+
+    ``phi_out`` [n_out, n_modes] mode shapes at the output DOFs, ``omega_n`` [n_modes] rad/s (> 0).
+    """
+    if np.any(omega_n <= 0):
+        raise ValueError("residual flexibility needs a supported plate: a retained mode has zero frequency")
+    G = G_static - (phi_out / omega_n ** 2) @ phi_out.T
+    return 0.5 * (G + G.T)
+
+
+def modal_frf(
+    omega: np.ndarray,
+    omega_n: np.ndarray,
+    phi_out: np.ndarray,
+    damping: Damping,
+    residual: np.ndarray | None = None,
+    phi_in: np.ndarray | None = None,
+) -> np.ndarray:
+    """Receptance ``H[f, out, in]`` (complex128) by modal superposition.
+
+    ``omega`` [F] rad/s, ``omega_n`` [m] rad/s, ``phi_out`` [n_out, m] (``phi_in``
+    defaults to ``phi_out``), ``residual`` [n_out, n_in] or None.
+    """
+    omega = np.asarray(omega, dtype=float)
+    phi_in = phi_out if phi_in is None else phi_in
+    w2 = omega[:, None] ** 2
+    if damping.model == "modal_ratio":
+        den = omega_n[None, :] ** 2 - w2 + 2j * damping.value * omega_n[None, :] * omega[:, None]
+        res_scale = 1.0
+    else:
+        den = omega_n[None, :] ** 2 * (1.0 + 1j * damping.value) - w2
+        res_scale = 1.0 / (1.0 + 1j * damping.value)
+    if np.any(den == 0):
+        raise ValueError("modal FRF: a frequency of the grid coincides with an undamped zero-frequency mode (0 Hz on a free plate)")
+    H = np.einsum("om,fm,im->foi", phi_out, 1.0 / den, phi_in, optimize=True)
+    if residual is not None:
+        H += res_scale * residual[None]
+    return H
+
+
+def direct_frf(
+    K: sp.spmatrix,
+    M: sp.spmatrix,
+    dofs: np.ndarray,
+    omega: np.ndarray,
+    damping: Damping,
+    modes_omega: np.ndarray | None = None,
+    modes_shapes: np.ndarray | None = None,
+    progress: bool = False,
+) -> np.ndarray:
+    """Reference receptance ``H[f, dofs, dofs]`` from ``(K + i w C - w^2 M) u = f``.
+
+    One sparse LU per frequency (a reference method, deliberately simple).
+    For ``modal_ratio`` damping the retained modes (``modes_omega`` [m] rad/s,
+    ``modes_shapes`` [ndof, m]) define ``C``; the low-rank damping term is kept
+    as a bordered sparse system so no dense ``C`` is formed.
+    """
+    K = sp.csc_matrix(K)
+    M = sp.csc_matrix(M)
+    n = K.shape[0]
+    nd = len(dofs)
+    rhs = np.zeros((n, nd), dtype=complex)
+    rhs[dofs, np.arange(nd)] = 1.0
+    H = np.empty((len(omega), nd, nd), dtype=complex)
+    if damping.model == "modal_ratio":
+        if modes_omega is None or modes_shapes is None:
+            raise ValueError("direct_frf with modal_ratio damping needs the retained modes")
+        Ub = sp.csc_matrix(M @ modes_shapes)  # n x m
+        c = 2.0 * damping.value * modes_omega  # modal damping coefficients
+        m = len(c)
+    for k, w in enumerate(tqdm(omega, desc="direct FRF", disable=not progress, unit="freq")):
+        if damping.model == "loss_factor":
+            A = (K * (1.0 + 1j * damping.value) - w * w * M).tocsc()
+            X = spla.splu(A).solve(rhs)
+        elif w == 0.0:
+            X = spla.splu(K.astype(complex)).solve(rhs)
+        else:
+            # [[K - w^2 M, Ub], [Ub^T, -diag(1/(i w c))]] [x; y] = [f; 0]
+            D = sp.diags(-1.0 / (1j * w * c))
+            A = sp.bmat([[K - w * w * M, Ub], [Ub.T, D]], format="csc").astype(complex)
+            X = spla.splu(A).solve(np.vstack([rhs, np.zeros((m, nd))]))[:n]
+        H[k] = X[dofs]
+    return H

@@ -1,0 +1,79 @@
+"""A plate model: mesh + laminate + edge conditions + mounts -> reduced K, M."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import Basis, Mesh
+
+from .assembly import assemble
+from .constraints import Reduction, build_reduction
+from .laminate import Laminate
+from .mounts import Footprint
+
+
+@dataclass
+class PlateModel:
+    """Assembled plate. ``K``, ``M`` full (5 N DOFs); ``Kr``, ``Mr`` reduced (``q``)."""
+
+    mesh: Mesh
+    basis: Basis
+    laminate: Laminate
+    edges: dict[str, str]
+    footprints: list[Footprint]
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    reduction: Reduction
+    Kr: sp.csr_matrix
+    Mr: sp.csr_matrix
+
+    @classmethod
+    def build(
+        cls,
+        mesh: Mesh,
+        laminate: Laminate,
+        edges: dict[str, str],
+        footprints: list[Footprint] | tuple = (),
+    ) -> "PlateModel":
+        """Assemble and apply the edge conditions and rigid mounts."""
+        footprints = list(footprints)
+        basis, K, M = assemble(mesh, laminate)
+        red = build_reduction(mesh, basis, edges, footprints, laminate.thickness)
+        return cls(mesh, basis, laminate, dict(edges), footprints, K, M, red, red.reduce(K), red.reduce(M))
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of Q9 nodes N."""
+        return self.basis.N
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """Q9 node coordinates [N, 2] (m)."""
+        return self.basis.doflocs.T.copy()
+
+    @property
+    def mount_dofs(self) -> np.ndarray:
+        """Indices of the mount reference DOFs in the reduced system, [6 n_mounts]."""
+        return self.reduction.mount_dofs
+
+    @property
+    def mount_labels(self) -> list[str]:
+        return self.reduction.labels
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """Reduced vectors ``q`` [nq, k] to nodal fields [k, N, 5] (u, v, w, rx, ry)."""
+        full = self.reduction.T @ q
+        return full.reshape(5, self.n_nodes, -1).transpose(2, 1, 0)
+
+    def total_mass(self) -> float:
+        """Mass (kg) from the assembled mass matrix: rigid x-translation kinetic energy."""
+        e = np.zeros(self.K.shape[0])
+        e[: self.n_nodes] = 1.0
+        return float(e @ (self.M @ e))
+
+    def area(self) -> float:
+        """Mid-plane area (m^2), summed over elements (exact for straight-sided quads)."""
+        x, y = self.mesh.p[:, self.mesh.t]
+        return float(0.5 * np.abs(np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0)).sum())
