@@ -1,0 +1,60 @@
+"""Batched inversion of small matrices with a condition check (internal).
+
+Matrices are symmetrically equilibrated first, ``As = D A D`` with
+``D = diag(1/sqrt(max(row max |a|, column max |a|)))``, so that mixed units
+(m/N next to rad/(N m)) do not pollute the condition number.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def _scaling(A: NDArray) -> NDArray[np.float64]:
+    a = np.abs(A)
+    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
+    return 1.0 / np.sqrt(np.where(s > 0, s, 1.0))
+
+
+def _norm1(A: NDArray) -> NDArray[np.float64]:
+    return np.abs(A).sum(axis=-2).max(axis=-1)
+
+
+def equilibrated_inverse(
+    A: NDArray, tsvd_rcond: float | None = None
+) -> tuple[NDArray[np.complex128] | None, NDArray[np.float64]]:
+    """Inverse of a stack ``A (..., m, m)`` and the condition number of each equilibrated matrix.
+
+    Plain inverse (1-norm condition number, exact) unless ``tsvd_rcond`` is
+    given: then the truncated-SVD pseudo-inverse that drops singular values
+    below ``tsvd_rcond * s_max`` of the equilibrated matrix (the returned
+    condition number is then ``s_max / s_min`` before truncation). Returns
+    ``(None, cond)`` if some matrix is exactly singular.
+    """
+    d = _scaling(A)
+    As = A * d[..., :, None] * d[..., None, :]
+    if tsvd_rcond is not None:
+        U, s, Vh = np.linalg.svd(As)
+        keep = s > tsvd_rcond * s[..., :1]
+        s_inv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
+        inv_s = np.conj(np.swapaxes(Vh, -1, -2)) * s_inv[..., None, :] @ np.conj(np.swapaxes(U, -1, -2))
+        with np.errstate(divide="ignore"):
+            cond = s[..., 0] / s[..., -1]
+    else:
+        try:
+            inv_s = np.linalg.inv(As)
+        except np.linalg.LinAlgError:
+            s = np.linalg.svd(As, compute_uv=False)
+            with np.errstate(divide="ignore"):
+                return None, s[..., 0] / s[..., -1]
+        cond = _norm1(As) * _norm1(inv_s)
+    cond = np.where(np.isfinite(cond), cond, np.inf)
+    return inv_s * d[..., :, None] * d[..., None, :], cond
+
+
+def null_direction(A: NDArray) -> NDArray[np.float64]:
+    """Magnitudes of the right singular vector of the smallest singular value of one equilibrated matrix ``(m, m)``."""
+    d = _scaling(A)
+    _, _, Vh = np.linalg.svd(A * d[:, None] * d[None, :])
+    return np.abs(Vh[-1])
