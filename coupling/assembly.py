@@ -301,6 +301,12 @@ class Assembly:
         f = None if forces is None else self._forces(forces, n_in)
         k = n_in if f is None else 1
         F, m = self.frequency_hz.size, self.n_interface
+        try:
+            batch = self.batch_shape if f is None else np.broadcast_shapes(self.batch_shape, f.shape[:-2])
+        except ValueError:
+            raise CouplingError(
+                f"forces: batch dimensions {f.shape[:-2]} do not broadcast with the assembly's {self.batch_shape}"
+            ) from None
         # Y restricted to the input columns (times the force): (..., F, n_r, k_r)
         driven: dict[int, tuple[NDArray, slice | NDArray]] = {}
         for r, (local, pos) in in_groups.items():
@@ -309,7 +315,7 @@ class Assembly:
                 driven[r] = (Ycols, _index(pos))
             else:
                 driven[r] = (Ycols @ f[..., pos][..., None], slice(0, 1))
-        G = np.zeros(self.batch_shape + (F, m, k), dtype=np.complex128)
+        G = np.zeros(batch + (F, m, k), dtype=np.complex128)
         for r, (Yd, cols) in driven.items():
             for t in self._terms[r]:
                 G[..., t.rows, cols] += t.sign * _left(t.T, Yd[..., t.idx, :])
