@@ -39,15 +39,16 @@ def equilibrated_inverse(
         keep = s > tsvd_rcond * s[..., :1]
         s_inv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
         inv_s = np.conj(np.swapaxes(Vh, -1, -2)) * s_inv[..., None, :] @ np.conj(np.swapaxes(U, -1, -2))
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):
             cond = s[..., 0] / s[..., -1]
     else:
         try:
             inv_s = np.linalg.inv(As)
         except np.linalg.LinAlgError:
             s = np.linalg.svd(As, compute_uv=False)
-            with np.errstate(divide="ignore"):
-                return None, s[..., 0] / s[..., -1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cond = s[..., 0] / s[..., -1]
+            return None, np.where(np.isfinite(cond), cond, np.inf)
         cond = _norm1(As) * _norm1(inv_s)
     cond = np.where(np.isfinite(cond), cond, np.inf)
     return inv_s * d[..., :, None] * d[..., None, :], cond
