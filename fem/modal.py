@@ -55,7 +55,8 @@ def normal_modes(
     op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
     k = min(max(min_modes, 1), n - 2)
     while True:
-        vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, tol=1e-12)
+        ncv = min(n - 1, max(2 * k + 1, k + 40))
+        vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, ncv=ncv, tol=1e-12)
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         f_top = np.sqrt(max(vals[-1], 0.0)) / (2 * np.pi)

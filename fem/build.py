@@ -1,0 +1,127 @@
+"""Build a plate substructure from a configuration: mesh, FE model, modes,
+mount receptance (modal + residual), Craig-Bampton reduction at the mounts."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from . import mesh as meshes
+from .config import ConfigError, PlateConfig
+from .frf import Damping, modal_frf, residual_flexibility, static_flexibility
+from .modal import Modes, normal_modes
+from .model import PlateModel
+
+
+@dataclass
+class CraigBampton:
+    """Craig-Bampton model with the mount reference DOFs as the boundary set.
+
+    Coordinates ``[u_b (6 n_mounts), q (n_q)]``; mass matrix
+    ``[[M_bb, M_bq], [M_bq^T, I]]``, stiffness ``[[K_bb, 0], [0, diag(omega_q^2)]]``.
+    ``K_bb`` is the static mount stiffness (inverse of the static receptance).
+    """
+
+    K_bb: np.ndarray
+    M_bb: np.ndarray
+    M_bq: np.ndarray
+    omega_q: np.ndarray
+
+
+@dataclass
+class PlateBuild:
+    """Everything the plate file stores."""
+
+    config: PlateConfig
+    model: PlateModel
+    damping: Damping
+    modes: Modes
+    mount_shapes: np.ndarray  # [n_modes, 6 n_mounts]
+    static_receptance: np.ndarray  # [6M, 6M]
+    residual: np.ndarray  # [6M, 6M]
+    frequency_hz: np.ndarray  # [F]
+    H: np.ndarray  # [F, 6M, 6M]
+    craig_bampton: CraigBampton
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def labels(self) -> list[str]:
+        return self.model.mount_labels
+
+
+def make_mesh(config: PlateConfig):
+    """The mesh a configuration asks for."""
+    g = config.data["geometry"]
+    if g["kind"] == "rectangle":
+        m = config.data["mesh"]
+        return meshes.rectangle(
+            g["length_x"], g["length_y"], config.footprints(),
+            element_size=m["element_size"], edge_size=m["edge_size"], growth=m["growth"],
+        )
+    return meshes.load(config.mesh_path())
+
+
+def craig_bampton(model: PlateModel, cutoff_hz: float, min_modes: int) -> CraigBampton:
+    """Fixed-interface reduction of the reduced plate system at its mount DOFs."""
+    b = model.mount_dofs
+    mask = np.ones(model.Kr.shape[0], dtype=bool)
+    mask[b] = False
+    i = np.flatnonzero(mask)
+    K, M = model.Kr.tocsc(), model.Mr.tocsc()
+    Kii, Kib = K[i][:, i], K[i][:, b].toarray()
+    Mii, Mib = M[i][:, i], M[i][:, b].toarray()
+    Psi = -spla.splu(Kii.tocsc()).solve(Kib)
+    Kbb = K[b][:, b].toarray() + Kib.T @ Psi
+    Mbb = M[b][:, b].toarray() + Mib.T @ Psi + Psi.T @ Mib + Psi.T @ (Mii @ Psi)
+    fixed = normal_modes(Kii, Mii, cutoff_hz=cutoff_hz, min_modes=min_modes)
+    Mbq = (Mib.T + Psi.T @ Mii) @ fixed.shapes
+    return CraigBampton(0.5 * (Kbb + Kbb.T), 0.5 * (Mbb + Mbb.T), Mbq, fixed.omega)
+
+
+def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
+    """Run every step; ``timings`` holds the wall time (s) of each."""
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
+    mesh = make_mesh(config)
+    t["mesh"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    try:
+        model = PlateModel.build(mesh, config.laminate(), config.edges(list(mesh.boundaries or {})), config.footprints())
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(str(exc)) from exc
+    t["assembly"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cutoff = config.cutoff_hz()
+    min_modes = config.data["modes"]["min_modes"]
+    modes = normal_modes(model.Kr, model.Mr, cutoff_hz=cutoff, min_modes=min_modes)
+    t["eigen"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    dofs = model.mount_dofs
+    try:
+        G0 = static_flexibility(model.Kr, dofs)
+    except ValueError as exc:
+        raise ConfigError(f"boundary: {exc}") from exc
+    phi_m = modes.shapes[dofs]  # [6M, n]
+    Gres = residual_flexibility(G0, modes.omega, phi_m)
+    freq = config.frequency_hz()
+    damping = config.damping()
+    H = modal_frf(2 * np.pi * freq, modes.omega, phi_m, damping, Gres)
+    t["frf"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cb = craig_bampton(model, cutoff, min_modes)
+    t["craig_bampton"] = time.perf_counter() - t0
+    return PlateBuild(config, model, damping, modes, phi_m.T.copy(), G0, Gres, freq, H, cb, t)
+
+
+def mount_stiffness(G: np.ndarray) -> np.ndarray:
+    """Static mount stiffness (inverse of the static receptance)."""
+    return np.linalg.inv(G)

@@ -1,0 +1,103 @@
+"""Build the plate substructure: ``python -m pipelines.build_plate``.
+
+Writes the plate HDF5 file (default ``out/plate.h5``), the mode shapes for
+ParaView (``out/plate_modes.vtu``) and a summary figure
+(``out/plate_summary.png``), and prints a summary table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from fem.build import build
+from fem.config import ConfigError, PlateConfig
+from fem.export import write_modes_vtu, write_summary_png
+from fem.plate_file import write_plate
+
+DEFAULT_OUT = Path("out/plate.h5")
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m pipelines.build_plate", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", type=Path, help="TOML file with the keys to change (see fem/default_plate.toml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one key, e.g. --set mesh.edge_size=0.003 --set mounts.0.size=0.12 (repeatable)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"plate HDF5 file to write (default {DEFAULT_OUT})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def summary_table(result, out: Path, wall: dict[str, float]) -> str:
+    """Human-readable summary of a build."""
+    m = result.model
+    lines = [
+        f"plate file        {out}",
+        f"mesh              {m.mesh.t.shape[1]} Q9 elements, {m.n_nodes} nodes, {m.Kr.shape[0]} DOFs after constraints",
+        f"laminate          h = {m.laminate.thickness * 1e3:.2f} mm, shear model {m.laminate.resolved_shear_model}",
+        f"mass              {m.total_mass():.4f} kg  (area {m.area():.4f} m^2)",
+        f"modes             {len(result.modes)} (rule: {result.config.cutoff_hz():g} Hz cut-off, at least "
+        f"{result.config.data['modes']['min_modes']}); damping {result.damping.model} = {result.damping.value:g}",
+        "first frequencies " + ", ".join(f"{f:.2f}" for f in result.modes.frequency_hz[:8]) + " Hz",
+        f"FRF grid          {result.frequency_hz[0]:g}-{result.frequency_hz[-1]:g} Hz, {len(result.frequency_hz)} points",
+        "static mount stiffness (diagonal of K_bb = inverse static receptance):",
+    ]
+    K = np.linalg.inv(result.static_receptance)
+    for i, lab in enumerate(result.labels):
+        unit = "N/m" if "+U" in lab else "N m/rad"
+        lines.append(f"  {lab:<14s} {K[i, i]:12.4e} {unit}")
+    lines.append("wall time [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in wall.items()))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    t_start = time.perf_counter()
+    try:
+        cfg = PlateConfig.load(args.config, args.overrides)
+        steps = ["build model, modes, FRF", "write plate file"]
+        if cfg.data["output"]["vtu"]:
+            steps.append("write VTU")
+        if cfg.data["output"]["png"]:
+            steps.append("write PNG")
+        bar = tqdm(total=len(steps), desc="build_plate", disable=args.quiet, unit="step")
+        bar.set_postfix_str(steps[0])
+        result = build(cfg)
+        bar.update()
+        wall = dict(result.timings)
+        out = args.out
+        t0 = time.perf_counter()
+        bar.set_postfix_str(steps[1])
+        write_plate(out, result)
+        wall["write_h5"] = time.perf_counter() - t0
+        bar.update()
+        stem = out.with_suffix("")
+        if cfg.data["output"]["vtu"]:
+            t0 = time.perf_counter()
+            bar.set_postfix_str("write VTU")
+            write_modes_vtu(f"{stem}_modes.vtu", result)
+            wall["write_vtu"] = time.perf_counter() - t0
+            bar.update()
+        if cfg.data["output"]["png"]:
+            t0 = time.perf_counter()
+            bar.set_postfix_str("write PNG")
+            write_summary_png(f"{stem}_summary.png", result)
+            wall["write_png"] = time.perf_counter() - t0
+            bar.update()
+        bar.close()
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    wall["total"] = time.perf_counter() - t_start
+    print(summary_table(result, out, wall))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
