@@ -1,1 +1,62 @@
-"""cmg package."""
+"""Analytic CMG substructures for frequency-based substructuring.
+
+Flywheel + gimbal (substructure I, frame g), gimbal bearings + servo
+(connection 1), bracket (substructure II, frame 0), imbalance forcing, the
+assembled 18-DOF CMG, blocked loads on a rigid base and Campbell data.
+SI units, radians; 6-DOF order [ux, uy, uz, rx, ry, rz]; x(t) = Re{X e^{iwt}}.
+See docs/cmg.md.
+"""
+
+from .assembled import ASSEMBLED_DOFS, assembled_matrices
+from .blocked import blocked_load_transfer, blocked_loads
+from .bracket import BRACKET_DOFS, bracket_c2_offset, bracket_mass_matrix, bracket_receptance
+from .connection import gimbal_connection, gimbal_connection_impedance, gimbal_connection_receptance
+from .flywheel_gimbal import (
+    FLYWHEEL_GIMBAL_DOFS,
+    flywheel_gimbal_gyroscopic_unit,
+    flywheel_gimbal_matrices,
+    flywheel_gimbal_receptance,
+)
+from .forcing import imbalance_load
+from .frames import DIRECTIONS, dof_labels, gimbal_rotation, point_transfer, rotation_y, skew
+from .modal import CampbellData, Modes, campbell, cmg_modes, complex_modes, critical_speeds, whirl_index
+from .params import Bearings, Bracket, CMGParams, Flywheel, Gimbal, Imbalance, Servo
+
+__all__ = [
+    "ASSEMBLED_DOFS",
+    "BRACKET_DOFS",
+    "DIRECTIONS",
+    "FLYWHEEL_GIMBAL_DOFS",
+    "Bearings",
+    "Bracket",
+    "CMGParams",
+    "CampbellData",
+    "Flywheel",
+    "Gimbal",
+    "Imbalance",
+    "Modes",
+    "Servo",
+    "assembled_matrices",
+    "blocked_load_transfer",
+    "blocked_loads",
+    "bracket_c2_offset",
+    "bracket_mass_matrix",
+    "bracket_receptance",
+    "campbell",
+    "cmg_modes",
+    "complex_modes",
+    "critical_speeds",
+    "dof_labels",
+    "flywheel_gimbal_gyroscopic_unit",
+    "flywheel_gimbal_matrices",
+    "flywheel_gimbal_receptance",
+    "gimbal_connection",
+    "gimbal_connection_impedance",
+    "gimbal_connection_receptance",
+    "gimbal_rotation",
+    "imbalance_load",
+    "point_transfer",
+    "rotation_y",
+    "skew",
+    "whirl_index",
+]
