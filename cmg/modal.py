@@ -76,7 +76,7 @@ def complex_modes(
     keep = (~zero) & (lam.imag > zero_tol * big)
     n_zero = zero.sum(axis=1)
     n_modes = int(keep.sum(axis=1).max()) if s_count else 0
-    ev = np.full((s_count, n_modes), np.nan + 0j)
+    ev = np.full((s_count, n_modes), complex(np.nan, np.nan))
     sh = np.zeros((s_count, n, n_modes), dtype=complex)
     for s in range(s_count):  # ragged selection per speed (eigensolution is batched)
         idx = np.flatnonzero(keep[s])
