@@ -17,9 +17,10 @@ inverted once per assembly (lazily, cached) and only the requested blocks of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -28,6 +29,11 @@ from ._linalg import equilibrated_inverse, null_direction
 from .connection import Connection
 from .labels import CouplingError, DofSpec
 from .substructure import Substructure, _describe_frequencies
+
+_R = TypeVar("_R")
+
+_BLOCK_ELEMENTS = 1 << 18
+"""Target number of complex temporaries per frequency block (about 4 MB)."""
 
 Selection = tuple[str, DofSpec | None] | Sequence[tuple[str, DofSpec | None]]
 """DOFs of the assembly: ``(substructure name, DOF spec or None for all)`` or a list of such pairs."""
@@ -41,6 +47,11 @@ class _Term:
     sign: float
     T: NDArray[np.float64] | None
     idx: NDArray[np.intp]
+
+    @property
+    def cols(self) -> slice | NDArray[np.intp]:
+        """``idx`` as a slice when contiguous."""
+        return _index(self.idx)
 
 
 @dataclass(frozen=True)
@@ -208,24 +219,54 @@ class Assembly:
             raise CouplingError(f"batch dimensions do not broadcast: {listing}") from None
 
     # --------------------------------------------------------- interface matrix
-    @cached_property
-    def _interface_inverse(self) -> NDArray[np.complex128]:
-        """``A^-1 (*batch, F, m, m)`` (or its truncated-SVD pseudo-inverse)."""
-        m, F = self.n_interface, self.frequency_hz.size
-        A = np.zeros(self.batch_shape + (F, m, m), dtype=np.complex128)
+    def _blocks(self, per_sample: int) -> list[slice]:
+        """Frequency blocks whose temporaries (``per_sample`` complex numbers a sample) stay small.
+
+        Blocking keeps the working set in cache; it is a loop over a few dozen
+        blocks, every block fully vectorised.
+        """
+        F = self.frequency_hz.size
+        step = max(1, _BLOCK_ELEMENTS // max(1, per_sample))
+        return [slice(i, min(F, i + step)) for i in range(0, F, step)]
+
+    @staticmethod
+    def _map(fn: Callable[[slice], _R], blocks: list[slice]) -> list[_R]:
+        """``fn`` over frequency blocks. (Threads do not pay: OpenBLAS serialises the small products.)"""
+        return [fn(b) for b in blocks]
+
+    def _interface_matrix(self, fs: slice) -> NDArray[np.complex128]:
+        """``A = B Y B^T + Gamma`` for the frequency block ``fs``: ``(*batch, F_block, m, m)``."""
+        m = self.n_interface
+        A = np.zeros(self.batch_shape + (fs.stop - fs.start, m, m), dtype=np.complex128)
         for sub, terms in zip(self._subs, self._terms):
+            Y = sub.receptance[..., fs, :, :]
             for t1 in terms:
                 for t2 in terms:
-                    blk = _right(_left(t1.T, _block(sub.receptance, t1.idx, t2.idx)), t2.T)
+                    blk = _right(_left(t1.T, _block(Y, t1.idx, t2.idx)), t2.T)
                     A[..., t1.rows, t2.rows] += (t1.sign * t2.sign) * blk
         for rows, gamma in zip(self._rows, self._gammas):
             if gamma is not None:
-                A[..., rows, rows] += gamma
-        inv, cond = equilibrated_inverse(A, self.tsvd_rcond)
+                A[..., rows, rows] += gamma[..., fs, :, :]
+        return A
+
+    @cached_property
+    def _interface_inverse(self) -> NDArray[np.complex128]:
+        """``A^-1 (*batch, F, m, m)`` (or its truncated-SVD pseudo-inverse), checked."""
+        m, F = self.n_interface, self.frequency_hz.size
+        inv = np.empty(self.batch_shape + (F, m, m), dtype=np.complex128)
+        cond = np.empty(self.batch_shape + (F,))
+        nb = int(np.prod(self.batch_shape))
+
+        def invert(fs: slice) -> bool:
+            block_inv, cond[..., fs] = equilibrated_inverse(self._interface_matrix(fs), self.tsvd_rcond)
+            if block_inv is not None:
+                inv[..., fs, :, :] = block_inv
+            return block_inv is None
+
+        singular = any(self._map(invert, self._blocks(nb * m * m * 4)))
         self._condition = cond
-        bad = cond > self.cond_limit
-        if self.tsvd_rcond is None and (inv is None or bad.any()):
-            self._raise_singular(A, cond)
+        if self.tsvd_rcond is None and (singular or np.any(cond > self.cond_limit)):
+            self._raise_singular(cond)
         return inv
 
     @property
@@ -234,9 +275,10 @@ class Assembly:
         self._interface_inverse
         return self._condition
 
-    def _raise_singular(self, A: NDArray, cond: NDArray) -> None:
+    def _raise_singular(self, cond: NDArray) -> None:
         worst = np.unravel_index(int(np.argmax(cond)), cond.shape)
-        weights = null_direction(A[worst])
+        A = self._interface_matrix(slice(worst[-1], worst[-1] + 1))
+        weights = null_direction(A[worst[:-1] + (0,)])
         top = np.argsort(weights)[::-1][:4]
         dofs = ", ".join(self.interface_labels[i] for i in top if weights[i] > 0.1 * weights.max())
         bad_f = (cond > self.cond_limit).reshape(-1, cond.shape[-1]).any(axis=0)
@@ -295,10 +337,18 @@ class Assembly:
     # ------------------------------------------------------------------- solve
     def _solve(self, inputs: Selection, forces: ArrayLike | None, outputs: Selection | None
                ) -> tuple[NDArray | None, NDArray]:
-        """Coupled outputs ``(*batch, F, n_out, k)`` and ``lambda (*batch, F, m, k)``; ``k = 1`` with forces."""
+        """Coupled outputs ``(*batch, F, n_out, k)`` and ``lambda (*batch, F, m, k)``.
+
+        ``k = n_in`` columns (unit inputs) without ``forces``, else ``k = 1``.
+        Steps: ``g = B Y f``, ``lambda = A^-1 g``, then per output substructure
+        ``u_r = Y_r (f_r - B_r^T lambda)`` (one product with the net force on it).
+        """
         in_groups, in_labels = self._select(inputs, "inputs")
         n_in = len(in_labels)
         f = None if forces is None else self._forces(forces, n_in)
+        if f is not None and len(set(in_labels)) != n_in:
+            raise CouplingError("inputs: a DOF is listed twice; give one force component per DOF")
+        out_groups, out_labels = ({}, []) if outputs is None else self._select(outputs, "outputs")
         k = n_in if f is None else 1
         F, m = self.frequency_hz.size, self.n_interface
         try:
@@ -307,36 +357,59 @@ class Assembly:
             raise CouplingError(
                 f"forces: batch dimensions {f.shape[:-2]} do not broadcast with the assembly's {self.batch_shape}"
             ) from None
-        # Y restricted to the input columns (times the force): (..., F, n_r, k_r)
-        driven: dict[int, tuple[NDArray, slice | NDArray]] = {}
-        for r, (local, pos) in in_groups.items():
-            Ycols = self._subs[r].receptance[..., :, local]
-            if f is None:
-                driven[r] = (Ycols, _index(pos))
-            else:
-                driven[r] = (Ycols @ f[..., pos][..., None], slice(0, 1))
-        G = np.zeros(batch + (F, m, k), dtype=np.complex128)
-        for r, (Yd, cols) in driven.items():
-            for t in self._terms[r]:
-                G[..., t.rows, cols] += t.sign * _left(t.T, Yd[..., t.idx, :])
-        lam = self._interface_inverse @ G
-        if outputs is None:
-            return None, lam
-        out_groups, out_labels = self._select(outputs, "outputs")
-        back = {}
-        U = np.zeros(lam.shape[:-3] + (F, len(out_labels), k), dtype=np.complex128)
-        for r, (local, pos) in out_groups.items():
-            Ur = np.zeros(lam.shape[:-3] + (F, local.size, k), dtype=np.complex128)
-            if r in driven:
-                Yd, cols = driven[r]
-                Ur[..., cols] += Yd[..., local, :]
-            for t in self._terms[r]:
-                key = id(t)
-                if key not in back:
-                    back[key] = t.sign * _left(None if t.T is None else np.swapaxes(t.T, -1, -2), lam[..., t.rows, :])
-                Ur -= _block(self._subs[r].receptance, local, t.idx) @ back[key]
-            U[..., _index(pos), :] = Ur
+        Ainv = self._interface_inverse
+        lam = np.empty(batch + (F, m, k), dtype=np.complex128)
+        U = None if outputs is None else np.empty(batch + (F, len(out_labels), k), dtype=np.complex128)
+        n_max = max([self._subs[r].n_dofs for r in out_groups] + [m])
+
+        def solve(fs: slice) -> None:
+            fb = None if f is None else (f[..., fs, :] if f.shape[-2] == F else f)
+            lam_b = lam[..., fs, :, :]
+            self._interface_forces_block(fs, in_groups, fb, Ainv[..., fs, :, :], lam_b)
+            if U is not None:
+                self._outputs_block(fs, in_groups, fb, out_groups, lam_b, U[..., fs, :, :])
+
+        self._map(solve, self._blocks(int(np.prod(batch)) * (n_max + m) * k * 2))
         return U, lam
+
+    def _interface_forces_block(self, fs: slice, in_groups: dict, f: NDArray | None,
+                                Ainv: NDArray, out: NDArray) -> None:
+        """``lambda = A^-1 B Y f`` on one frequency block, written into ``out``."""
+        G = np.zeros(out.shape, dtype=np.complex128)
+        for r, (local, pos) in in_groups.items():
+            Y = self._subs[r].receptance[..., fs, :, :]
+            for t in self._terms[r]:
+                g = _block(Y, t.idx, local)
+                if f is None:
+                    G[..., t.rows, _index(pos)] += t.sign * _left(t.T, g)
+                else:
+                    G[..., t.rows, :] += t.sign * _left(t.T, g @ f[..., pos][..., None])
+        np.matmul(Ainv, G, out=out)
+
+    def _outputs_block(self, fs: slice, in_groups: dict, f: NDArray | None, out_groups: dict,
+                       lam: NDArray, out: NDArray) -> None:
+        """``u_r = Y_r (f_r - B_r^T lambda)`` on one frequency block, written into ``out``."""
+        for r, (local_out, pos_out) in out_groups.items():
+            sub = self._subs[r]
+            net = np.zeros(lam.shape[:-2] + (sub.n_dofs, lam.shape[-1]), dtype=np.complex128)
+            if r in in_groups:
+                local, pos = in_groups[r]
+                if f is None:
+                    net[..., local, pos] = 1.0
+                else:
+                    net[..., local, 0] = f[..., pos]
+            for t in self._terms[r]:
+                lam_t = lam[..., t.rows, :]
+                if t.T is None:
+                    net[..., t.cols, :] -= lam_t if t.sign > 0 else -lam_t
+                else:
+                    net[..., t.cols, :] -= t.sign * (np.swapaxes(t.T, -1, -2)[..., None, :, :] @ lam_t)
+            rows = _index(pos_out)
+            Yo = sub.receptance[..., fs, :, :][..., local_out, :]
+            if isinstance(rows, slice):
+                np.matmul(Yo, net, out=out[..., rows, :])
+            else:
+                out[..., rows, :] = Yo @ net
 
     def _split(self, lam: NDArray, squeeze: bool) -> dict[str, NDArray[np.complex128]]:
         return {name: (lam[..., rows, 0] if squeeze else lam[..., rows, :])
