@@ -20,6 +20,7 @@ from .flywheel_gimbal import (
 from .forcing import imbalance_load
 from .frames import DIRECTIONS, dof_labels, gimbal_rotation, point_transfer, rotation_y, skew
 from .modal import CampbellData, Modes, campbell, cmg_modes, complex_modes, critical_speeds, whirl_index
+from .neglected import NeglectedTerm, neglected_terms
 from .params import Bearings, Bracket, CMGParams, Flywheel, Gimbal, Imbalance, Servo
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "Gimbal",
     "Imbalance",
     "Modes",
+    "NeglectedTerm",
     "Servo",
     "assembled_matrices",
     "blocked_load_transfer",
@@ -55,6 +57,7 @@ __all__ = [
     "gimbal_connection_receptance",
     "gimbal_rotation",
     "imbalance_load",
+    "neglected_terms",
     "point_transfer",
     "rotation_y",
     "skew",

@@ -175,3 +175,13 @@ def test_labels():
     assert cmg.FLYWHEEL_GIMBAL_DOFS[0] == "flywheel+UX" and cmg.FLYWHEEL_GIMBAL_DOFS[11] == "gimbal+RZ"
     assert cmg.BRACKET_DOFS[0] == "bracket_c1+UX" and cmg.BRACKET_DOFS[8] == "bracket_c2+UZ"
     assert cmg.ASSEMBLED_DOFS["free"][12:] == cmg.BRACKET_DOFS[:6]
+
+
+def test_neglected_terms_are_small_at_the_operating_point():
+    held = {t.name: t.relative_size for t in cmg.neglected_terms(P, gimbal_rate_rad_s=0.0)}
+    assert all(v == 0.0 for k, v in held.items() if k.startswith("gimbal-rate"))
+    assert max(held.values()) < 1e-4
+    slewing = {t.name: t.relative_size for t in cmg.neglected_terms(P, gimbal_rate_rad_s=1.0)}
+    assert np.isclose(slewing["gimbal-rate Coriolis 2 m theta'"], 2.0 / P.spin_rad_s)
+    h = P.flywheel.inertia_polar * P.spin_rad_s
+    assert np.isclose(slewing["gimbal-rate gyroscopic stiffness I_p W theta'"], h / P.servo.stiffness)
