@@ -11,7 +11,7 @@ import scipy.sparse.linalg as spla
 
 from . import mesh as meshes
 from .config import ConfigError, PlateConfig
-from .frf import Damping, modal_frf, residual_flexibility, static_flexibility
+from .frf import Damping, modal_frf, residual_terms
 from .modal import Modes, normal_modes
 from .model import PlateModel
 
@@ -41,7 +41,8 @@ class PlateBuild:
     modes: Modes
     mount_shapes: np.ndarray  # [n_modes, 6 n_mounts]
     static_receptance: np.ndarray  # [6M, 6M]
-    residual: np.ndarray  # [6M, 6M]
+    residual: np.ndarray  # [6M, 6M] residual flexibility of the truncated modes
+    residual2: np.ndarray  # [6M, 6M] its first inertia correction (x w^2)
     frequency_hz: np.ndarray  # [F]
     H: np.ndarray  # [F, 6M, 6M]
     craig_bampton: CraigBampton
@@ -105,21 +106,20 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
 
     t0 = time.perf_counter()
     dofs = model.mount_dofs
+    phi_m = modes.shapes[dofs]  # [6M, n]
     try:
-        G0 = static_flexibility(model.Kr, dofs)
+        G0, Gres, Gres2 = residual_terms(model.Kr, model.Mr, dofs, modes.omega, phi_m)
     except ValueError as exc:
         raise ConfigError(f"boundary: {exc}") from exc
-    phi_m = modes.shapes[dofs]  # [6M, n]
-    Gres = residual_flexibility(G0, modes.omega, phi_m)
     freq = config.frequency_hz()
     damping = config.damping()
-    H = modal_frf(2 * np.pi * freq, modes.omega, phi_m, damping, Gres)
+    H = modal_frf(2 * np.pi * freq, modes.omega, phi_m, damping, Gres, Gres2)
     t["frf"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     cb = craig_bampton(model, cutoff, min_modes)
     t["craig_bampton"] = time.perf_counter() - t0
-    return PlateBuild(config, model, damping, modes, phi_m.T.copy(), G0, Gres, freq, H, cb, t)
+    return PlateBuild(config, model, damping, modes, phi_m.T.copy(), G0, Gres, Gres2, freq, H, cb, t)
 
 
 def mount_stiffness(G: np.ndarray) -> np.ndarray:

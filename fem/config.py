@@ -70,6 +70,8 @@ def set_dotted(cfg: dict, key: str, value: Any) -> None:
             raise ConfigError(f"--set {key}: '{last}' must be a list index 0..{len(node) - 1}")
         node[int(last)] = value
     elif isinstance(node, dict):
+        if node and last not in node:
+            raise ConfigError(f"--set {key}: unknown key '{key}' (valid: {sorted(node)})")
         node[last] = value
     else:
         raise ConfigError(f"--set {key}: cannot set a key inside a value")

@@ -79,7 +79,7 @@ class _PointBasis:
         w = np.full(X.shape[1], 1.0) if weights is None else 0.25 * weights
         basis = Basis(mesh, ElementQuad2(), quadrature=(X, w))
         self.basis = basis
-        self.phi = np.array([basis.basis[i][0].value for i in range(NNODE)])
+        self.phi = np.array([np.asarray(basis.basis[i][0]) for i in range(NNODE)])
         self.grad = np.array([basis.basis[i][0].grad for i in range(NNODE)])
         self.J = basis.mapping.DF(X)
         self.dx = basis.dx

@@ -13,8 +13,16 @@ Damping models (``Damping``):
   ``H = sum_i phi_i phi_i^T / (w_i^2 (1 + i eta) - w^2) + G_res / (1 + i eta)``;
   the direct reference solves ``(K (1 + i eta) - w^2 M) u = f`` exactly.
 
-``G_res = G_static - Phi_m diag(1 / w_i^2) Phi_m^T`` is the static flexibility
-of the truncated modes at the output DOFs (m/N, rad/(N m)).
+Truncated modes (above the cut-off) enter through their quasi-static
+expansion ``sum_trunc phi phi^T / (w_k^2 - w^2) = G_res + w^2 G_res2 + O(w^4)``:
+
+- ``G_res = G_static - Phi_m diag(1/w_i^2) Phi_m^T``: the residual (static)
+  flexibility of the truncated modes (m/N, rad/(N m));
+- ``G_res2 = X0^T M X0 - Phi_m diag(1/w_i^4) Phi_m^T`` with ``X0 = K^-1 E``:
+  its first inertia correction (receptance x s^2), computed from the same
+  static solve. With it the truncation error falls from ``(w/w_k)^2`` to
+  ``(w/w_k)^4`` (in-plane mount DOFs, whose modes are all far above the grid,
+  need it to reach 1e-4 accuracy at 300 Hz).
 Harmonic convention ``x(t) = Re{X e^{i w t}}``; arrays are ``[frequency, out, in]``.
 """
 
@@ -44,28 +52,43 @@ class Damping:
             raise ValueError(f"damping value must be in [0, 1) (dimensionless), got {self.value!r}")
 
 
-def static_flexibility(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
-    """``(K^-1)[dofs, dofs]`` by a sparse LU solve with len(dofs) right-hand sides."""
+def static_solutions(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
+    """``X0 = K^-1 E`` [n, len(dofs)]: static responses to unit loads at ``dofs`` (sparse LU)."""
     n = K.shape[0]
     rhs = np.zeros((n, len(dofs)))
     rhs[dofs, np.arange(len(dofs))] = 1.0
-    lu = spla.splu(sp.csc_matrix(K))
-    X = lu.solve(rhs)
-    if not np.all(np.isfinite(X)):
-        raise ValueError("the plate stiffness is singular (rigid-body freedom): support at least one edge")
-    G = X[dofs]
+    X = spla.splu(sp.csc_matrix(K)).solve(rhs)
+    if not np.all(np.isfinite(X)) or np.abs(X).max() > 1e12 * np.abs(X[dofs, np.arange(len(dofs))]).min():
+        raise ValueError(
+            "the plate stiffness is singular (rigid-body freedom): clamp or support at least one edge "
+            "(boundary.default / boundary.edges)"
+        )
+    return X
+
+
+def static_flexibility(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
+    """``(K^-1)[dofs, dofs]`` by a sparse LU solve with len(dofs) right-hand sides."""
+    G = static_solutions(K, dofs)[dofs]
     return 0.5 * (G + G.T)
 
 
-def residual_flexibility(G_static: np.ndarray, omega_n: np.ndarray, phi_out: np.ndarray) -> np.ndarray:
-    """Static flexibility of the truncated modes: ``G_static - Phi diag(1/w^2) Phi^T``.
-
-    ``phi_out`` [n_out, n_modes] mode shapes at the output DOFs, ``omega_n`` [n_modes] rad/s (> 0).
-    """
+def residual_terms(
+    K: sp.spmatrix, M: sp.spmatrix, dofs: np.ndarray, omega_n: np.ndarray, phi_out: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(G_static, G_res, G_res2)`` at ``dofs`` (see the module docstring)."""
     if np.any(omega_n <= 0):
-        raise ValueError("residual flexibility needs a supported plate: a retained mode has zero frequency")
-    G = G_static - (phi_out / omega_n ** 2) @ phi_out.T
-    return 0.5 * (G + G.T)
+        raise ValueError(
+            "the plate has rigid-body freedom (a zero-frequency mode), so its static receptance does not exist: "
+            "clamp or support at least one edge (boundary.default / boundary.edges)"
+        )
+    X0 = static_solutions(K, dofs)
+    G0 = X0[dofs]
+    G0 = 0.5 * (G0 + G0.T)
+    G2 = X0.T @ (M @ X0)
+    G2 = 0.5 * (G2 + G2.T)
+    Gres = G0 - (phi_out / omega_n**2) @ phi_out.T
+    Gres2 = G2 - (phi_out / omega_n**4) @ phi_out.T
+    return G0, 0.5 * (Gres + Gres.T), 0.5 * (Gres2 + Gres2.T)
 
 
 def modal_frf(
@@ -74,12 +97,14 @@ def modal_frf(
     phi_out: np.ndarray,
     damping: Damping,
     residual: np.ndarray | None = None,
+    residual2: np.ndarray | None = None,
     phi_in: np.ndarray | None = None,
 ) -> np.ndarray:
     """Receptance ``H[f, out, in]`` (complex128) by modal superposition.
 
     ``omega`` [F] rad/s, ``omega_n`` [m] rad/s, ``phi_out`` [n_out, m] (``phi_in``
-    defaults to ``phi_out``), ``residual`` [n_out, n_in] or None.
+    defaults to ``phi_out``), ``residual`` (G_res) and ``residual2`` (G_res2)
+    [n_out, n_in] or None.
     """
     omega = np.asarray(omega, dtype=float)
     phi_in = phi_out if phi_in is None else phi_in
@@ -95,6 +120,8 @@ def modal_frf(
     H = np.einsum("om,fm,im->foi", phi_out, 1.0 / den, phi_in, optimize=True)
     if residual is not None:
         H += res_scale * residual[None]
+    if residual2 is not None:
+        H += (res_scale**2 * omega**2)[:, None, None] * residual2[None]
     return H
 
 

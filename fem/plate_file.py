@@ -121,6 +121,10 @@ def write_plate(path: str | Path, build) -> Path:
         f.create_dataset("residual_flexibility", data=build.residual).attrs["description"] = (
             "static flexibility of the truncated modes at the mount DOFs [6M, 6M]"
         )
+        f.create_dataset("residual_inertia", data=build.residual2).attrs["description"] = (
+            "first inertia correction of the truncated modes [6M, 6M] (receptance x s^2): "
+            "H = sum_modes + G_res + w^2 G_res2 (scaled by 1/(1+i eta), 1/(1+i eta)^2 for loss_factor)"
+        )
 
         g = f.create_group("frf")
         fq = g.create_dataset("frequency_hz", data=build.frequency_hz)
@@ -165,6 +169,7 @@ class PlateData:
     mount_shapes: np.ndarray
     static_receptance: np.ndarray
     residual_flexibility: np.ndarray
+    residual_inertia: np.ndarray
     damping: Damping
     reference_points: np.ndarray
     thickness: float
@@ -177,7 +182,10 @@ class PlateData:
     def receptance(self, frequency_hz: np.ndarray) -> np.ndarray:
         """Mount receptance at any frequencies (Hz), [F, 6M, 6M], from the stored modes + residual."""
         w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
-        return modal_frf(w, 2 * np.pi * self.modal_frequency_hz, self.mount_shapes.T, self.damping, self.residual_flexibility)
+        return modal_frf(
+            w, 2 * np.pi * self.modal_frequency_hz, self.mount_shapes.T, self.damping,
+            self.residual_flexibility, self.residual_inertia,
+        )
 
 
 def read_plate(path: str | Path) -> PlateData:
@@ -214,6 +222,7 @@ def read_plate(path: str | Path) -> PlateData:
                 mount_shapes=f["modes/mount_shapes"][()],
                 static_receptance=f["static_receptance"][()],
                 residual_flexibility=f["residual_flexibility"][()],
+                residual_inertia=f["residual_inertia"][()],
                 damping=Damping(str(f["damping"].attrs["model"]), float(f["damping"].attrs["value"])),
                 reference_points=f["mounts/reference_points"][()],
                 thickness=float(f["laminate"].attrs["thickness_m"]),

@@ -1,0 +1,63 @@
+"""Modal superposition + residual flexibility against the direct harmonic solve."""
+
+import numpy as np
+import pytest
+
+from fem.build import build
+from fem.config import PlateConfig
+from fem.frf import Damping, direct_frf, modal_frf
+
+SPOT_HZ = np.array([0.0, 37.5, 100.0, 155.25, 217.0, 300.0])
+
+
+def _coarse(model="modal_ratio"):
+    return PlateConfig.load(overrides=[
+        "mesh.element_size=0.1", "mesh.edge_size=0.02", "frequency.step_hz=25.0", f'damping.model="{model}"',
+    ])
+
+
+@pytest.mark.parametrize("model", ["modal_ratio", "loss_factor"])
+def test_modal_plus_residual_matches_direct_solve(model):
+    res = build(_coarse(model))
+    m = res.model
+    d = m.mount_dofs
+    w = 2 * np.pi * SPOT_HZ
+    Hd = direct_frf(m.Kr, m.Mr, d, w, res.damping, res.modes.omega, res.modes.shapes)
+    phi = res.modes.shapes[d]
+    Hm = modal_frf(w, res.modes.omega, phi, res.damping, res.residual, res.residual2)
+    H1 = modal_frf(w, res.modes.omega, phi, res.damping, res.residual)
+    Hn = modal_frf(w, res.modes.omega, phi, res.damping, None)
+    scale = np.abs(Hd).max(axis=(1, 2), keepdims=True)
+    # per-entry error relative to each frequency's largest entry, and per-diagonal relative error
+    err = np.abs(Hm - Hd).max() / scale.min()
+    err_diag = np.max(np.abs(np.einsum("fii->fi", Hm) / np.einsum("fii->fi", Hd) - 1))
+    err_nores = np.max(np.abs(np.einsum("fii->fi", Hn) / np.einsum("fii->fi", Hd) - 1))
+    err_static = np.max(np.abs(np.einsum("fii->fi", H1) / np.einsum("fii->fi", Hd) - 1))
+    print(f"\n{model}: modal+residual vs direct: max diag rel err {err_diag:.2e}, max entry err {err:.2e}; "
+          f"static residual only: {err_static:.2e}; without residual: {err_nores:.2e} "
+          f"({len(res.modes)} modes, top {res.modes.frequency_hz[-1]:.0f} Hz)")
+    assert err_diag < 1e-3
+    assert err < 1e-3
+    assert err_nores > 30 * err_diag  # the residual term is needed
+    assert err_static > err_diag
+
+
+def test_receptance_is_reciprocal_and_passive():
+    res = build(_coarse())
+    m = res.model
+    w = 2 * np.pi * SPOT_HZ[1:]
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes.omega, res.modes.shapes)
+    asym = np.abs(Hd - Hd.transpose(0, 2, 1)).max() / np.abs(Hd).max()
+    assert asym < 1e-9
+    # passive: Re(i w H) positive semi-definite for a damped structure
+    for k, wk in enumerate(w):
+        Y = 1j * wk * Hd[k]
+        herm = 0.5 * (Y + Y.conj().T)
+        assert np.linalg.eigvalsh(herm).min() > -1e-12 * np.abs(herm).max()
+
+
+def test_damping_validation():
+    with pytest.raises(ValueError, match="damping.model"):
+        Damping("rayleigh", 0.01)
+    with pytest.raises(ValueError, match=r"\[0, 1\)"):
+        Damping("modal_ratio", -0.1)
