@@ -264,3 +264,58 @@ def test_from_matrices_matches_direct_inverse():
     w = 2 * np.pi * F[:, None, None]
     Yd = np.linalg.inv(s.K - w**2 * s.M + 1j * w * (s.C + s.G))
     assert lm.rel_err(s.substructure(F).receptance, Yd) < 1e-12
+
+
+def test_batched_receptances_joints_and_frames_pair_up():
+    """Batch dims of Y, of joint stiffness and of frames broadcast together (entry by entry)."""
+    rng = np.random.default_rng(17)
+    subs, joints = three_body(18)
+    S = [s.substructure(F) for s in subs]
+    # two variants of B (stiffer copy), two joint stiffnesses, two frames: all paired on axis 0
+    B2 = subs[1].K * 1.7
+    YB = np.stack([S[1].receptance, Substructure.from_matrices("B", F, subs[1].labels, subs[1].M, B2, subs[1].C).receptance])
+    SB = Substructure("B", F, YB, S[1].dof_labels)
+    K = np.stack([joints[0].K, 3 * joints[0].K])[:, None]       # (2, 1, 6, 6)
+    R = np.stack([lm.random_rotation(rng), lm.random_rotation(rng)])  # (2, 3, 3)
+    conns = [Connection(("A", "p1"), ("B", "p0"), frame_a=R, stiffness=K, damping=3e-4 * K, name="J0")]
+    conns += [lm.engine_connection(subs, j, name=f"J{i + 1}") for i, j in enumerate(joints[1:])]
+    asm = Assembly([S[0], SB, S[2]], conns)
+    assert asm.batch_shape == (2,)
+    Y = asm.receptance(ALL, ALL)
+    for b in range(2):
+        subs[1].K = subs[1].K if b == 0 else B2
+        joints[0].K, joints[0].C = K[b, 0], 3e-4 * K[b, 0]
+        joints[0].a = (0, "p1", None, R[b])
+        Yref, _ = lm.reference(subs, joints, F)
+        assert lm.rel_err(Y[b], Yref) < TOL
+
+
+def test_substructure_frame_equals_connection_frame():
+    rng = np.random.default_rng(19)
+    R = lm.random_rotation(rng)
+    subs, joints = three_body(20)
+    S = [s.substructure(F) for s in subs]
+    c_frame = Connection(("A", "p1"), ("B", "p0"), frame_a=R, stiffness=joints[0].K, damping=joints[0].C)
+    c_plain = Connection(("A", "p1"), ("B", "p0"), stiffness=joints[0].K, damping=joints[0].C)
+    others = [lm.engine_connection(subs, j) for j in joints[1:2]]
+    Y1 = Assembly(S, [c_frame] + others).receptance(("C", None), ("C", None))
+    Y2 = Assembly([S[0].transformed(R)] + S[1:], [c_plain] + others).receptance(("C", None), ("C", None))
+    assert lm.rel_err(Y1, Y2) < 1e-12
+    # a (3, 3) rotation and the equivalent (6, 6) point transformation agree
+    c6 = Connection(("A", "p1"), ("B", "p0"), frame_a=lm.blk(R), stiffness=joints[0].K, damping=joints[0].C)
+    Y3 = Assembly(S, [c6] + others).receptance(("C", None), ("C", None))
+    assert lm.rel_err(Y3, Y1) < 1e-14
+
+
+def test_offset_transformation_blocked_load_obeys_statics():
+    """A T6 with a rigid offset moves the connection point: the blocked moment about P is M - r x F."""
+    r = np.array([0.02, -0.01, 0.15])  # P relative to the body point c
+    L = np.block([[np.eye(3), -lm.skew(r)], [np.zeros((3, 3)), np.eye(3)]])
+    M = np.diag([3.0, 3.0, 3.0, 0.03, 0.03, 0.04])
+    body = Substructure.from_matrices("body", F, [f"c+{d}" for d in ("UX", "UY", "UZ", "RX", "RY", "RZ")],
+                                      M, np.zeros((6, 6)))
+    asm = Assembly([body], [Connection.to_ground(("body", "c"), frame_a=L, name="base")])
+    load = np.array([1.0, 2.0, -0.5, 0.1, 0.0, 0.3])
+    lam = asm.response(load, ("body", "c")).interface_forces["base"]
+    expected = np.r_[load[:3], load[3:] - np.cross(r, load[:3])]
+    assert np.allclose(lam, expected, rtol=1e-10, atol=1e-12)
