@@ -21,7 +21,7 @@ from .forcing import imbalance_load
 from .frames import DIRECTIONS, dof_labels, gimbal_rotation, point_transfer, rotation_y, skew
 from .modal import CampbellData, Modes, campbell, cmg_modes, complex_modes, critical_speeds, whirl_index
 from .neglected import NeglectedTerm, neglected_terms
-from .params import Bearings, Bracket, CMGParams, Flywheel, Gimbal, Imbalance, Servo
+from .params import Bearings, CMGParams, Flywheel, Imbalance, RigidBody, Servo
 
 __all__ = [
     "ASSEMBLED_DOFS",
@@ -29,13 +29,12 @@ __all__ = [
     "DIRECTIONS",
     "FLYWHEEL_GIMBAL_DOFS",
     "Bearings",
-    "Bracket",
     "CMGParams",
     "CampbellData",
     "Flywheel",
-    "Gimbal",
     "Imbalance",
     "Modes",
+    "RigidBody",
     "NeglectedTerm",
     "Servo",
     "assembled_matrices",

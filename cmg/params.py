@@ -13,14 +13,13 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 __all__ = [
     "Flywheel",
     "Bearings",
-    "Gimbal",
+    "RigidBody",
     "Servo",
-    "Bracket",
     "Imbalance",
     "CMGParams",
 ]
@@ -52,7 +51,12 @@ def _check_number(key: str, value: Any, unit: str, rule: str) -> float:
 
 
 class _Section:
-    """Mixin: validate numeric fields on construction."""
+    """Mixin: validate numeric fields; ``_name`` prefixes errors when built alone."""
+
+    _name: ClassVar[str] = "section"
+
+    def __post_init__(self) -> None:
+        self._validate(self._name)
 
     def _validate(self, prefix: str) -> None:
         for f in fields(self):  # type: ignore[arg-type]
@@ -60,6 +64,10 @@ class _Section:
                 f"{prefix}.{f.name}", getattr(self, f.name), f.metadata["unit"], f.metadata["rule"]
             )
             object.__setattr__(self, f.name, v)
+        self._check_extra(prefix)
+
+    def _check_extra(self, prefix: str) -> None:
+        """Cross-field checks (override)."""
 
 
 def _check_principal(key: str, i: tuple[float, float, float]) -> None:
@@ -81,10 +89,11 @@ class Flywheel(_Section):
     inertia_transverse: float = _q("kg m^2", "pos", "transverse inertia I_t about xg, yg")
     inertia_polar: float = _q("kg m^2", "pos", "polar inertia I_p about zg")
 
-    def __post_init__(self) -> None:
-        self._validate("flywheel")
+    _name = "flywheel"
+
+    def _check_extra(self, prefix: str) -> None:
         _check_principal(
-            "flywheel.inertia_polar",
+            f"{prefix}.inertia_polar",
             (self.inertia_transverse, self.inertia_transverse, self.inertia_polar),
         )
 
@@ -97,22 +106,7 @@ class Bearings(_Section):
     axial_stiffness: float = _q("N/m", "nonneg", "axial stiffness k_a of each bearing")
     half_span: float = _q("m", "pos", "distance d from the rotor COM to each bearing")
 
-    def __post_init__(self) -> None:
-        self._validate(getattr(self, "_prefix", "bearings"))
-
-
-@dataclass(frozen=True)
-class Gimbal(_Section):
-    """Gimbal rigid body; principal axes along xg, yg (gimbal axis), zg."""
-
-    mass: float = _q("kg", "pos", "gimbal mass m_g")
-    inertia_x: float = _q("kg m^2", "pos", "inertia about xg")
-    inertia_y: float = _q("kg m^2", "pos", "inertia about yg (gimbal axis)")
-    inertia_z: float = _q("kg m^2", "pos", "inertia about zg")
-
-    def __post_init__(self) -> None:
-        self._validate("gimbal")
-        _check_principal("gimbal.inertia_*", (self.inertia_x, self.inertia_y, self.inertia_z))
+    _name = "bearings"
 
 
 @dataclass(frozen=True)
@@ -120,23 +114,22 @@ class Servo(_Section):
     """Gimbal servo as a torsional spring about y."""
 
     stiffness: float = _q("N m/rad", "nonneg", "servo dynamic stiffness k_s")
-
-    def __post_init__(self) -> None:
-        self._validate("servo")
+    _name = "servo"
 
 
 @dataclass(frozen=True)
-class Bracket(_Section):
-    """Bracket rigid body; principal axes along the frame-0 axes."""
+class RigidBody(_Section):
+    """Rigid body with principal inertias about its COM along the body frame axes
+    (gimbal: xg, yg = gimbal axis, zg; bracket: frame-0 axes)."""
 
-    mass: float = _q("kg", "pos", "bracket mass m_b")
-    inertia_x: float = _q("kg m^2", "pos", "inertia about x0 through the bracket COM")
-    inertia_y: float = _q("kg m^2", "pos", "inertia about y0")
-    inertia_z: float = _q("kg m^2", "pos", "inertia about z0")
+    mass: float = _q("kg", "pos", "mass")
+    inertia_x: float = _q("kg m^2", "pos", "principal inertia about x")
+    inertia_y: float = _q("kg m^2", "pos", "principal inertia about y (gimbal axis)")
+    inertia_z: float = _q("kg m^2", "pos", "principal inertia about z")
+    _name = "body"
 
-    def __post_init__(self) -> None:
-        self._validate("bracket")
-        _check_principal("bracket.inertia_*", (self.inertia_x, self.inertia_y, self.inertia_z))
+    def _check_extra(self, prefix: str) -> None:
+        _check_principal(f"{prefix}.inertia_*", (self.inertia_x, self.inertia_y, self.inertia_z))
 
 
 @dataclass(frozen=True)
@@ -148,17 +141,16 @@ class Imbalance(_Section):
     static_phase_rad: float = _q("rad", "any", "static imbalance phase phi_s")
     dynamic_phase_rad: float = _q("rad", "any", "dynamic imbalance phase phi_d")
 
-    def __post_init__(self) -> None:
-        self._validate("imbalance")
+    _name = "imbalance"
 
 
 _SECTIONS: dict[str, type] = {
     "flywheel": Flywheel,
     "flywheel_bearings": Bearings,
-    "gimbal": Gimbal,
+    "gimbal": RigidBody,
     "gimbal_bearings": Bearings,
     "servo": Servo,
-    "bracket": Bracket,
+    "bracket": RigidBody,
     "imbalance": Imbalance,
 }
 _SCALARS: dict[str, tuple[str, str, str]] = {
@@ -171,11 +163,9 @@ _SCALARS: dict[str, tuple[str, str, str]] = {
 def _make_section(name: str, values: Mapping[str, Any]) -> Any:
     cls = _SECTIONS[name]
     obj = cls.__new__(cls)
-    if cls is Bearings:
-        object.__setattr__(obj, "_prefix", name)
     for k, v in values.items():
         object.__setattr__(obj, k, v)
-    obj.__post_init__()
+    obj._validate(name)  # errors name the section key, e.g. "gimbal.mass"
     return obj
 
 
@@ -186,10 +176,10 @@ class CMGParams:
 
     flywheel: Flywheel
     flywheel_bearings: Bearings
-    gimbal: Gimbal
+    gimbal: RigidBody
     gimbal_bearings: Bearings
     servo: Servo
-    bracket: Bracket
+    bracket: RigidBody
     imbalance: Imbalance
     speed_rpm: float
     com_height: float
