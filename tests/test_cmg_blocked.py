@@ -60,12 +60,13 @@ def test_stiff_limit_passes_the_imbalance_through():
     for th in (0.0, 0.8, 2.0):
         got = cmg.blocked_loads(stiff, th)
         ref = rigid_transfer(stiff, th) @ cmg.imbalance_load(stiff)
-        assert np.linalg.norm(got - ref) < 2e-3 * np.linalg.norm(ref)
+        assert np.linalg.norm(got - ref) < 1e-4 * np.linalg.norm(ref)
     # about c1 the amplitudes are U_s W^2 and U_d W^2
     w2 = stiff.spin_rad_s**2
     at_c1 = cmg.point_transfer([0.0, 0.0, -stiff.com_height]).T @ cmg.blocked_loads(stiff, 0.0)
-    assert np.allclose(np.abs(at_c1[:2]), stiff.imbalance.static * w2, rtol=2e-3)
-    assert np.allclose(np.abs(at_c1[3:5]), stiff.imbalance.dynamic * w2, rtol=2e-3)
+    assert np.allclose(np.abs(at_c1[:2]), stiff.imbalance.static * w2, rtol=1e-4)
+    # moments converge as (W / w_servo)^2 ~ 5e-4: the stiffened servo mode is the softest
+    assert np.allclose(np.abs(at_c1[3:5]), stiff.imbalance.dynamic * w2, rtol=1e-3)
 
 
 def test_zero_imbalance_gives_zero_loads():
@@ -75,7 +76,7 @@ def test_zero_imbalance_gives_zero_loads():
 def test_loads_scale_with_spin_squared_far_below_resonance():
     lo = cmg.blocked_loads(P, THETA, spin_rad_s=2 * np.pi * 1.0)  # 60 rpm, servo mode 41 Hz
     hi = cmg.blocked_loads(P, THETA, spin_rad_s=2 * np.pi * 2.0)
-    assert np.allclose(np.abs(hi), 4.0 * np.abs(lo), rtol=1e-2, atol=1e-12)
+    assert np.allclose(np.abs(hi), 4.0 * np.abs(lo), rtol=3e-3, atol=1e-12)
     ref = np.stack([rigid_transfer(P, t) @ cmg.imbalance_load(P, 2 * np.pi) for t in THETA])
     assert np.allclose(lo, ref, rtol=5e-3, atol=1e-3 * np.abs(ref).max())
 
