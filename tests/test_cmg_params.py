@@ -126,3 +126,12 @@ def test_describe_keys_has_units():
     assert d["flywheel.mass"][0] == "kg" and d["servo.stiffness"][0] == "N m/rad"
     assert d["speed_rpm"][0] == "rpm" and d["imbalance.dynamic"][0] == "kg m^2"
     assert isinstance(cmg.CMGParams.default().flywheel, cmg.Flywheel)
+
+
+def test_every_key_is_documented_with_its_unit():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "cmg.md").read_text(encoding="utf-8")
+    rows = {line.split("|")[1].strip().strip("`"): line.split("|")[2].strip() for line in doc.splitlines() if line.startswith("| `")}
+    for key, (unit, _, _) in CMGParams.describe_keys().items():
+        assert rows.get(key) == unit, key
