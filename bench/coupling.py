@@ -7,10 +7,12 @@ side-a frame rotates with the angle, and a rigid 6-DOF joint (12 interface DOFs)
 Tasks: (1) the full 30 x 30 coupled receptance for every angle and frequency;
 (2) the response at all 30 DOFs (and the interface forces) to one force vector.
 
-Methods: the engine (`coupling.Assembly`); (a) the pyFBS-style recipe that
-forms the full block-diagonal Y and Boolean B and evaluates
-``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` on stacked frequency arrays, one angle
-at a time; (b) a Python loop over angles and frequencies with np.linalg.solve.
+Methods: the engine (`coupling.Assembly`, timed from the substructures to the
+result, assembly and interface inversion included); (a) the pyFBS-style recipe
+``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` on stacked frequency arrays with the
+full block-diagonal Y and Boolean B, one angle at a time; (b) a Python loop
+over angles and frequencies with np.linalg.solve. For (a) and (b) the full Y
+and Gamma are built once beforehand and not timed.
 
 Run: python bench/coupling.py [--repeat N] [--angles 12] [--frequencies 4801]
 """
@@ -56,11 +58,12 @@ def lumped(rng, npoints, grounded):
 
 
 def problem(n_angles, n_freq, seed=0):
+    """Substructures on the grid 0.0625..(n_freq * 0.0625) Hz, angles, joint K and C."""
     rng = np.random.default_rng(seed)
     f = 0.0625 * np.arange(1, n_freq + 1)
     theta = np.linspace(0, 2 * np.pi, n_angles, endpoint=False)
     specs = {"rotor": (["g", "w"], False), "bracket": (["c1", "c2"], False), "base": (["mount"], True)}
-    subs, mats = [], {}
+    subs = []
     for name, (points, grounded) in specs.items():
         M, K, C = lumped(rng, len(points), grounded)
         G = None
@@ -69,7 +72,6 @@ def problem(n_angles, n_freq, seed=0):
             G[9, 10], G[10, 9] = 8.0, -8.0  # spin-axis gyroscopic coupling of point w
         labels = [lab for p in points for lab in point_labels(p)]
         subs.append(Substructure.from_matrices(name, f, labels, M, K, C, G))
-        mats[name] = len(labels)
     Kj = np.diag([2e8, 1e8, 2e8, 2e6, 5e3, 2e6])
     Cj = 1.6e-5 * Kj
     return f, theta, subs, Kj, Cj
@@ -93,38 +95,45 @@ def run_engine_force(subs, theta, Kj, Cj, force):
     return engine_assembly(subs, theta, Kj, Cj).response(force, ("rotor", "w"), ALL).displacement
 
 
-def _global(subs, theta_i, Kj, Cj, f):
-    """Full block-diagonal Y (F, 30, 30), Boolean B (12, 30) for one angle, Gamma (F, 12, 12)."""
+def global_arrays(subs, Kj, Cj, f):
+    """Full block-diagonal Y (F, 30, 30) and Gamma (F, 12, 12), built once (not timed)."""
     Y = np.zeros((f.size, 30, 30), dtype=complex)
     Y[:, :12, :12] = subs[0].receptance
     Y[:, 12:24, 12:24] = subs[1].receptance
     Y[:, 24:, 24:] = subs[2].receptance
+    Gamma = np.zeros((f.size, 12, 12), dtype=complex)
+    Gamma[:, :6, :6] = np.linalg.inv(Kj + 1j * 2 * np.pi * f[:, None, None] * Cj)
+    return Y, Gamma
+
+
+def boolean(theta_i):
+    """Signed Boolean matrix B (12, 30) with the rotor-side rotation for one angle."""
     R = rotation_y(theta_i)
     B = np.zeros((12, 30))
     B[:6, 0:6] = sla.block_diag(R, R)
     B[:6, 12:18] = -np.eye(6)
     B[6:, 18:24] = np.eye(6)
     B[6:, 24:30] = -np.eye(6)
-    Gamma = np.zeros((f.size, 12, 12), dtype=complex)
-    Gamma[:, :6, :6] = np.linalg.inv(Kj + 1j * 2 * np.pi * f[:, None, None] * Cj)
-    return Y, B, Gamma
+    return B
 
 
-def run_pinv(subs, theta, Kj, Cj, force, f, vector):
+def run_pinv(Y, Gamma, theta, force, vector):
+    """pyFBS-style: full coupled matrix with np.linalg.pinv, stacked over frequency, per angle."""
     out = []
     for th in theta:
-        Y, B, Gamma = _global(subs, th, Kj, Cj, f)
+        B = boolean(th)
         Yc = Y - Y @ B.T @ np.linalg.pinv(B @ Y @ B.T + Gamma) @ B @ Y
         out.append(Yc[..., 6:12] @ force if vector else Yc)
     return np.array(out)
 
 
-def run_loop(subs, theta, Kj, Cj, force, f, vector):
+def run_loop(Y, Gamma, theta, force, vector):
+    """Python loop over angles and frequencies, np.linalg.solve per frequency."""
     out = []
     for th in theta:
-        Y, B, Gamma = _global(subs, th, Kj, Cj, f)
+        B = boolean(th)
         res = []
-        for k in range(f.size):
+        for k in range(Y.shape[0]):
             Yk = Y[k]
             A = B @ Yk @ B.T + Gamma[k]
             if vector:
@@ -173,12 +182,13 @@ def main() -> None:
     force = np.array([1.0, -1j, 0.0, 0.3j, 0.3, 0.0])
     print(f"machine: {machine()}")
     print(f"problem: {theta.size} angles x {f.size} frequencies, 30 DOFs, 12 interface DOFs\n")
+    Y, Gamma = global_arrays(subs, Kj, Cj, f)
     rows = []
     for task, vector in (("full coupled receptance", False), ("response to one force vector", True)):
         eng = run_engine_force if vector else run_engine_full
         t_e, r_e = best_time(lambda: eng(subs, theta, Kj, Cj, force), args.repeat)
-        t_p, r_p = best_time(lambda: run_pinv(subs, theta, Kj, Cj, force, f, vector), args.repeat)
-        t_l, r_l = best_time(lambda: run_loop(subs, theta, Kj, Cj, force, f, vector), args.repeat)
+        t_p, r_p = best_time(lambda: run_pinv(Y, Gamma, theta, force, vector), args.repeat)
+        t_l, r_l = best_time(lambda: run_loop(Y, Gamma, theta, force, vector), args.repeat)
         dev = max(np.abs(r - r_e).max() / np.abs(r_e).max() for r in (r_p, r_l))
         rows.append((task, t_e, t_p, t_l, dev))
         del r_e, r_p, r_l

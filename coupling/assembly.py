@@ -17,10 +17,9 @@ inverted once per assembly (lazily, cached) and only the requested blocks of
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,8 +28,6 @@ from ._linalg import equilibrated_inverse, null_direction
 from .connection import Connection
 from .labels import CouplingError, DofSpec
 from .substructure import Substructure, _describe_frequencies
-
-_R = TypeVar("_R")
 
 _BLOCK_ELEMENTS = 1 << 18
 """Target number of complex temporaries per frequency block (about 4 MB)."""
@@ -229,11 +226,6 @@ class Assembly:
         step = max(1, _BLOCK_ELEMENTS // max(1, per_sample))
         return [slice(i, min(F, i + step)) for i in range(0, F, step)]
 
-    @staticmethod
-    def _map(fn: Callable[[slice], _R], blocks: list[slice]) -> list[_R]:
-        """``fn`` over frequency blocks. (Threads do not pay: OpenBLAS serialises the small products.)"""
-        return [fn(b) for b in blocks]
-
     def _interface_matrix(self, fs: slice) -> NDArray[np.complex128]:
         """``A = B Y B^T + Gamma`` for the frequency block ``fs``: ``(*batch, F_block, m, m)``."""
         m = self.n_interface
@@ -257,13 +249,15 @@ class Assembly:
         cond = np.empty(self.batch_shape + (F,))
         nb = int(np.prod(self.batch_shape))
 
-        def invert(fs: slice) -> bool:
+        singular = False
+        for fs in self._blocks(nb * m * m * 4) if m else []:
             block_inv, cond[..., fs] = equilibrated_inverse(self._interface_matrix(fs), self.tsvd_rcond)
-            if block_inv is not None:
+            if block_inv is None:
+                singular = True
+            else:
                 inv[..., fs, :, :] = block_inv
-            return block_inv is None
-
-        singular = any(self._map(invert, self._blocks(nb * m * m * 4)))
+        if not m:
+            cond[...] = 1.0
         self._condition = cond
         if self.tsvd_rcond is None and (singular or np.any(cond > self.cond_limit)):
             self._raise_singular(cond)
@@ -271,7 +265,8 @@ class Assembly:
 
     @property
     def interface_condition(self) -> NDArray[np.float64]:
-        """Condition number of the equilibrated interface matrix per sample, ``(*batch, F)``."""
+        """Condition number of the equilibrated interface matrix per sample, ``(*batch, F)``
+        (1-norm; ``s_max / s_min`` with ``tsvd_rcond``)."""
         self._interface_inverse
         return self._condition
 
@@ -361,15 +356,12 @@ class Assembly:
         lam = np.empty(batch + (F, m, k), dtype=np.complex128)
         U = None if outputs is None else np.empty(batch + (F, len(out_labels), k), dtype=np.complex128)
         n_max = max([self._subs[r].n_dofs for r in out_groups] + [m])
-
-        def solve(fs: slice) -> None:
+        for fs in self._blocks(int(np.prod(batch)) * (n_max + m) * k * 2):
             fb = None if f is None else (f[..., fs, :] if f.shape[-2] == F else f)
             lam_b = lam[..., fs, :, :]
             self._interface_forces_block(fs, in_groups, fb, Ainv[..., fs, :, :], lam_b)
             if U is not None:
                 self._outputs_block(fs, in_groups, fb, out_groups, lam_b, U[..., fs, :, :])
-
-        self._map(solve, self._blocks(int(np.prod(batch)) * (n_max + m) * k * 2))
         return U, lam
 
     def _interface_forces_block(self, fs: slice, in_groups: dict, f: NDArray | None,
@@ -427,7 +419,7 @@ class Assembly:
         return self._split(lam, squeeze=False)
 
     def response(self, forces: ArrayLike, inputs: Selection, outputs: Selection | None = None) -> Response:
-        """Response to forces ``f`` applied at ``inputs``, with one solve per sample.
+        """Response to forces ``f`` applied at ``inputs`` (one right-hand side per sample).
 
         ``forces`` has shape ``(..., F, n_in)``, ``(..., 1, n_in)`` or ``(n_in,)``,
         broadcast against ``(*batch, F, n_in)`` [N, N m]. Returns the displacement

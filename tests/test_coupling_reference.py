@@ -319,3 +319,12 @@ def test_offset_transformation_blocked_load_obeys_statics():
     lam = asm.response(load, ("body", "c")).interface_forces["base"]
     expected = np.r_[load[:3], load[3:] - np.cross(r, load[:3])]
     assert np.allclose(lam, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_without_connections_the_receptance_is_block_diagonal():
+    subs, _ = three_body(21)
+    S = [s.substructure(F) for s in subs]
+    asm = Assembly(S, [])
+    assert asm.n_interface == 0
+    assert lm.rel_err(asm.receptance(("B", None), ("B", None)), S[1].receptance) < 1e-15
+    assert np.all(asm.receptance(("A", "p0"), ("C", "p1")) == 0)
