@@ -1,8 +1,9 @@
 """Complex modes of gyroscopic systems and Campbell data of the CMG.
 
 State-space form of ``M x'' + (C + G) x' + K x = 0`` in mass-scaled coordinates;
-eigenvalues lambda = -zeta w_n + i w_d. Zero eigenvalues (rigid-body
-coordinates and the free flywheel spin axis) are counted, not reported as modes.
+eigenvalues lambda = -zeta w_n + i w_d. Zero eigenvalues (|lambda| below 1e-7
+times the largest: rigid-body coordinates and the free flywheel spin axis) are
+counted, not reported as modes; real (overdamped) roots are not reported either.
 
 Whirl: a mode's flywheel orbit in frame g, ``(ux, uy)`` and ``(rx, ry)``, weighted
 by m_f and I_t. The whirl index kappa = 2 sum w Im(a conj(b)) / sum w (|a|^2+|b|^2)
