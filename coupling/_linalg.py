@@ -1,7 +1,7 @@
 """Batched inversion of small matrices with a condition check (internal).
 
-Matrices are symmetrically equilibrated first, ``As = D A D`` with
-``D = diag(1/sqrt(max(row max |a|, column max |a|)))``, so that mixed units
+Matrices are symmetrically equilibrated first (Jacobi scaling),
+``As = D A D`` with ``D = diag(1/sqrt(|a_ii|))``, so that mixed units
 (m/N next to rad/(N m)) do not pollute the condition number.
 """
 
@@ -12,9 +12,12 @@ from numpy.typing import NDArray
 
 
 def _scaling(A: NDArray) -> NDArray[np.float64]:
-    a = np.abs(A)
-    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
-    return 1.0 / np.sqrt(np.where(s > 0, s, 1.0))
+    """``D D^T`` as a real ``(..., m, m)`` array (zero diagonals fall back to the row maximum)."""
+    diag = np.abs(np.diagonal(A, axis1=-2, axis2=-1))
+    if not np.all(diag > 0):
+        diag = np.where(diag > 0, diag, np.abs(A).max(axis=-1))
+    d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+    return d[..., :, None] * d[..., None, :]
 
 
 def _norm1(A: NDArray) -> NDArray[np.float64]:
@@ -32,8 +35,8 @@ def equilibrated_inverse(
     condition number is then ``s_max / s_min`` before truncation). Returns
     ``(None, cond)`` if some matrix is exactly singular.
     """
-    d = _scaling(A)
-    As = A * d[..., :, None] * d[..., None, :]
+    dd = _scaling(A)
+    As = A * dd
     if tsvd_rcond is not None:
         U, s, Vh = np.linalg.svd(As)
         keep = s > tsvd_rcond * s[..., :1]
@@ -51,11 +54,10 @@ def equilibrated_inverse(
             return None, np.where(np.isfinite(cond), cond, np.inf)
         cond = _norm1(As) * _norm1(inv_s)
     cond = np.where(np.isfinite(cond), cond, np.inf)
-    return inv_s * d[..., :, None] * d[..., None, :], cond
+    return inv_s * dd, cond
 
 
 def null_direction(A: NDArray) -> NDArray[np.float64]:
     """Magnitudes of the right singular vector of the smallest singular value of one equilibrated matrix ``(m, m)``."""
-    d = _scaling(A)
-    _, _, Vh = np.linalg.svd(A * d[:, None] * d[None, :])
+    _, _, Vh = np.linalg.svd(A * _scaling(A))
     return np.abs(Vh[-1])
