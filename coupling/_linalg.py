@@ -1,8 +1,10 @@
 """Batched inversion of small matrices with a condition check (internal).
 
-Matrices are symmetrically equilibrated first (Jacobi scaling),
-``As = D A D`` with ``D = diag(1/sqrt(|a_ii|))``, so that mixed units
-(m/N next to rad/(N m)) do not pollute the condition number.
+Matrices are symmetrically equilibrated first, ``As = D A D`` with
+``D = diag(1/sqrt(max(row max |a|, column max |a|)))``, so that mixed units
+(m/N next to rad/(N m)) do not pollute the condition number. (Plain Jacobi
+scaling by the diagonal is cheaper but fails where a diagonal entry passes
+through zero, e.g. at an anti-resonance of an undamped driving point.)
 """
 
 from __future__ import annotations
@@ -12,11 +14,10 @@ from numpy.typing import NDArray
 
 
 def _scaling(A: NDArray) -> NDArray[np.float64]:
-    """``D D^T`` as a real ``(..., m, m)`` array (zero diagonals fall back to the row maximum)."""
-    diag = np.abs(np.diagonal(A, axis1=-2, axis2=-1))
-    if not np.all(diag > 0):
-        diag = np.where(diag > 0, diag, np.abs(A).max(axis=-1))
-    d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+    """``D D`` as a real ``(..., m, m)`` array: ``As = A * _scaling(A)``."""
+    a = np.abs(A)
+    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
+    d = 1.0 / np.sqrt(np.where(s > 0, s, 1.0))
     return d[..., :, None] * d[..., None, :]
 
 

@@ -175,9 +175,9 @@ def test_ground_connection_equals_constrained_system():
     tr = asm.interface_force_transfer(both)
     for i, lr in enumerate(lamref):
         assert lm.rel_err(tr[f"J{i}"], lr) < TOL
-    # rigidly grounded DOFs do not move
+    # rigidly grounded DOFs do not move (up to round-off of the uncoupled receptance)
     u = asm.receptance(("B", "p1"), both)
-    assert np.abs(u).max() < 1e-12 * np.abs(Yref).max()
+    assert np.abs(u).max() < 1e-12 * np.abs(asm.substructures["B"].receptance).max()
 
 
 def test_blocked_force_is_reaction_on_ground():
