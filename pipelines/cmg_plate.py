@@ -1,0 +1,146 @@
+"""The CMG-on-plate analysis: builds the substructures and connections and
+asks the generic coupling engine for what the couple step reports.
+
+Substructures (DOF labels ``point+DIR``):
+
+- ``flywheel_gimbal`` (I): points ``flywheel`` and ``gimbal``, frame g;
+- ``bracket`` (II): points ``bracket_c1`` (COM) and ``bracket_c2`` (base centre), frame 0;
+- ``plate``: point ``mount`` (reference point on the plate top surface), plate axes = frame 0.
+
+Connections:
+
+- ``gimbal_joint`` (connection 1, flexible: gimbal bearings + servo), joint
+  matrices in frame g; the bracket side is rotated into frame g by
+  ``R_y(theta)^T`` (batched over gimbal angles);
+- ``mount`` (connection 2, rigid): bracket base c2 to the plate mount, or to
+  the rigid ground. Its interface force is the load applied **by the CMG on
+  the plate** (or on the rigid base), plate axes, moments about the mount
+  reference point.
+
+0 Hz is never analysed: the free flywheel spin axis (and the free bracket,
+before coupling) has no static receptance; grids that contain 0 Hz are used
+without it (``drop_zero``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import cmg
+from coupling import Assembly, Connection, Substructure
+
+FLYWHEEL = ("flywheel_gimbal", "flywheel")
+MOUNT_JOINT = "mount"
+LOAD_LABELS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+ACCEL_LABELS = ("ax", "ay", "az", "alpha_x", "alpha_y", "alpha_z")
+
+
+def drop_zero(frequency_hz: np.ndarray) -> np.ndarray:
+    """The grid without 0 Hz (see module docstring); raises on negative frequencies."""
+    f = np.asarray(frequency_hz, dtype=float)
+    if np.any(f < 0) or not np.all(np.isfinite(f)):
+        raise ValueError("frequency grid must be finite and >= 0 Hz")
+    return f[f > 0]
+
+
+def cmg_substructures(params: cmg.CMGParams, frequency_hz: np.ndarray, spin_rad_s) -> list[Substructure]:
+    """Substructure I at spin ``spin_rad_s`` (scalar, or one per sample) and the bracket, [F] samples."""
+    w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
+    return [
+        Substructure("flywheel_gimbal", frequency_hz, cmg.flywheel_gimbal_receptance(params, w, spin_rad_s),
+                     list(cmg.FLYWHEEL_GIMBAL_DOFS)),
+        Substructure("bracket", frequency_hz, cmg.bracket_receptance(params, w), list(cmg.BRACKET_DOFS)),
+    ]
+
+
+def gimbal_joint(params: cmg.CMGParams, theta_rad: np.ndarray) -> Connection:
+    """Connection 1 between the gimbal COM (frame g) and the bracket COM (frame 0), per gimbal angle."""
+    K, C = cmg.gimbal_connection(params)
+    to_g = np.swapaxes(cmg.rotation_y(np.asarray(theta_rad, dtype=float)), -1, -2)  # x_g = R_y^T x_0
+    return Connection(("flywheel_gimbal", "gimbal"), ("bracket", "bracket_c1"), frame_b=to_g,
+                      stiffness=K, damping=C, name="gimbal_joint")
+
+
+def plate_substructure(frequency_hz: np.ndarray, receptance: np.ndarray, mount: str = "mount") -> Substructure:
+    """The plate's 6x6 mount receptance [F, 6, 6] as a substructure with point ``mount``."""
+    labels = [f"mount+{d}" for d in cmg.DIRECTIONS]
+    return Substructure("plate", frequency_hz, receptance, labels)
+
+
+def assemblies(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray, spin_rad_s,
+               plate_receptance: np.ndarray | None) -> tuple[Assembly | None, Assembly]:
+    """(flexible, rigid) assemblies; flexible is None when no plate receptance is given."""
+    parts = cmg_substructures(params, frequency_hz, spin_rad_s)
+    joint = gimbal_joint(params, theta_rad)
+    rigid = Assembly(parts, [joint, Connection.to_ground(("bracket", "bracket_c2"), name=MOUNT_JOINT)])
+    if plate_receptance is None:
+        return None, rigid
+    plate = plate_substructure(frequency_hz, plate_receptance)
+    flexible = Assembly(parts + [plate], [joint, Connection(("bracket", "bracket_c2"), ("plate", "mount"), name=MOUNT_JOINT)])
+    return flexible, rigid
+
+
+@dataclass
+class Transfers:
+    """Per unit flywheel load (frame g components), batched [T, F, 6, 6].
+
+    ``flexible_load``/``rigid_load``: load on the plate / rigid base (N per N, N m per N m ...);
+    ``flexible_accel``: mount acceleration (m/s^2 per N, rad/s^2 per N m ...).
+    """
+
+    frequency_hz: np.ndarray
+    flexible_load: np.ndarray
+    flexible_accel: np.ndarray
+    rigid_load: np.ndarray
+
+
+def transfers(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray,
+              plate_receptance: np.ndarray) -> Transfers:
+    """Transfer functions over a grid (0 Hz must already be removed)."""
+    flex, rigid = assemblies(params, theta_rad, frequency_hz, params.spin_rad_s, plate_receptance)
+    w2 = (2 * np.pi * np.asarray(frequency_hz)) ** 2
+    load_f = flex.interface_force_transfer(FLYWHEEL)[MOUNT_JOINT]
+    accel_f = -w2[:, None, None] * flex.receptance(("plate", "mount"), FLYWHEEL)
+    load_r = rigid.interface_force_transfer(FLYWHEEL)[MOUNT_JOINT]
+    return Transfers(np.asarray(frequency_hz), load_f, accel_f, load_r)
+
+
+@dataclass
+class Harmonic:
+    """Responses to the imbalance at the 1x spin frequency, [T, 6] complex (or [T, S, 6] for a sweep)."""
+
+    frequency_hz: np.ndarray  # [] or [S]
+    flexible_load: np.ndarray
+    rigid_load: np.ndarray
+    flexible_accel: np.ndarray
+    traditional_accel: np.ndarray  # rigid-base loads applied to the bare plate's receptance
+
+    def power_into_plate(self) -> np.ndarray:
+        """Time-averaged power (W) the CMG feeds into the plate: 0.5 Re{conj(F) . i w u}."""
+        w = 2 * np.pi * np.asarray(self.frequency_hz)
+        velocity = self.flexible_accel / (1j * w[..., None])  # v = a / (i w)
+        return 0.5 * np.real(np.sum(np.conj(self.flexible_load) * velocity, axis=-1))
+
+
+def harmonic_response(params: cmg.CMGParams, theta_rad: np.ndarray, spin_rad_s: np.ndarray,
+                      plate_receptance: np.ndarray) -> Harmonic:
+    """Imbalance response at the spin frequency for each spin speed ``spin_rad_s`` [S] (rad/s, > 0).
+
+    ``plate_receptance`` [S, 6, 6] at the spin frequencies. Results [T, S, 6].
+    """
+    spin = np.asarray(spin_rad_s, dtype=float)
+    if np.any(spin <= 0):
+        raise ValueError("spin speeds must be > 0 rad/s (0 rpm has no imbalance load)")
+    f = spin / (2 * np.pi)
+    flex, rigid = assemblies(params, theta_rad, f, spin, plate_receptance)
+    force = np.stack([cmg.imbalance_load(params, s) for s in spin])  # [S, 6], frame g
+    rf = flex.response(force, FLYWHEEL, ("plate", "mount"))
+    rr = rigid.response(force, FLYWHEEL)
+    load_f = rf.interface_forces[MOUNT_JOINT]
+    load_r = rr.interface_forces[MOUNT_JOINT]
+    w2 = spin**2
+    accel_f = -w2[:, None] * rf.displacement
+    accel_t = -w2[:, None] * np.einsum("sij,tsj->tsi", plate_receptance, load_r)
+    return Harmonic(f, load_f, load_r, accel_f, accel_t)
