@@ -397,7 +397,7 @@ class Assembly:
                 else:
                     net[..., t.cols, :] -= t.sign * (np.swapaxes(t.T, -1, -2)[..., None, :, :] @ lam_t)
             rows = _index(pos_out)
-            Yo = sub.receptance[..., fs, :, :][..., local_out, :]
+            Yo = sub.receptance[..., fs, :, :][..., _index(local_out), :]
             if isinstance(rows, slice):
                 np.matmul(Yo, net, out=out[..., rows, :])
             else:
