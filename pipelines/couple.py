@@ -218,11 +218,9 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict) ->
                 "Fx_g"))
         written.append(report.plot_speed_sweep(
             out / f"speed_sweep_theta{th[k]:g}.png", d["speed_sweep/rpm"],
-            {"load, flexible plate": d["speed_sweep/flexible_load"][k], "load, rigid base": d["speed_sweep/rigid_load"][k],
-             "mount accel, flexible": d["speed_sweep/flexible_accel"][k]},
-            [f"{a} / {b}" for a, b in zip(LOAD_LABELS, ACCEL_LABELS)],
-            [f"{a} ; {b}" for a, b in zip(("N",) * 3 + ("N m",) * 3, report.ACCEL_UNITS)],
-            f"1x order sweep at gimbal angle {th[k]:g} deg", res.spin_speed_rpm))
+            {"flexible plate": d["speed_sweep/flexible_load"][k], "rigid base": d["speed_sweep/rigid_load"][k]},
+            {"flexible plate": d["speed_sweep/flexible_accel"][k]},
+            f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm))
     if args.uff:
         written.append(report.write_uff(
             out / f"transfers_theta{th[k]:g}.uff", res.frequency_hz,

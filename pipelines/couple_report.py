@@ -97,16 +97,26 @@ def plot_versus_angle(path: Path, theta_deg: np.ndarray, curves: dict[str, np.nd
     return _save(fig, path)
 
 
+def _log_panel(ax, x, curves: dict[str, np.ndarray], span: float = 1e-9) -> None:
+    """Semilog curves; the y range covers ``span`` below the largest value (exact zeros hidden)."""
+    top = max(float(np.abs(c).max()) for c in curves.values())
+    for name, c in curves.items():
+        y = np.abs(c).astype(float)
+        y[y <= top * span * 1e-3] = np.nan
+        ax.semilogy(x, y, label=name, lw=1)
+    if top > 0:
+        ax.set_ylim(top * span, top * 3)
+    ax.grid(alpha=0.3, which="both")
+
+
 def plot_transfers(path: Path, freq: np.ndarray, curves: dict[str, np.ndarray], labels, units, title: str,
                    input_name: str) -> Path:
     """Six panels of |transfer| vs frequency; ``curves`` name -> [F, 6] (one input column)."""
     plt = _plt()
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True, sharex=True)
     for j, ax in enumerate(axes.ravel()):
-        for name, arr in curves.items():
-            ax.semilogy(freq, np.abs(arr[:, j]) + 1e-300, label=name, lw=1)
+        _log_panel(ax, freq, {n: c[:, j] for n, c in curves.items()}, span=1e-6)
         ax.set_title(f"{labels[j]} per unit {input_name} [{units[j]}/N]", fontsize=9)
-        ax.grid(alpha=0.3, which="both")
         if j >= 3:
             ax.set_xlabel("frequency [Hz]")
     axes[0, 0].legend(fontsize=8)
@@ -114,20 +124,20 @@ def plot_transfers(path: Path, freq: np.ndarray, curves: dict[str, np.ndarray], 
     return _save(fig, path)
 
 
-def plot_speed_sweep(path: Path, rpm: np.ndarray, curves: dict[str, np.ndarray], labels, units, title: str,
-                     marker_rpm: float) -> Path:
-    """Six panels of the 1x order amplitude vs wheel speed; ``curves`` name -> [S, 6]."""
+def plot_speed_sweep(path: Path, rpm: np.ndarray, loads: dict[str, np.ndarray], accels: dict[str, np.ndarray],
+                     title: str, marker_rpm: float) -> Path:
+    """1x order amplitude vs wheel speed: loads (rows 1-2) and mount accelerations (rows 3-4); curves [S, 6]."""
     plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True, sharex=True)
-    for j, ax in enumerate(axes.ravel()):
-        for name, arr in curves.items():
-            ax.semilogy(rpm, np.abs(arr[:, j]) + 1e-300, label=name, lw=1)
-        ax.axvline(marker_rpm, color="k", lw=0.6, ls=":")
-        ax.set_title(f"{labels[j]} [{units[j]}]", fontsize=10)
-        ax.grid(alpha=0.3, which="both")
-        if j >= 3:
-            ax.set_xlabel("wheel speed [rpm] (1x order: f = rpm/60)")
-    axes[0, 0].legend(fontsize=8)
+    fig, axes = plt.subplots(4, 3, figsize=(13, 11), constrained_layout=True, sharex=True)
+    for block, curves, labels, units in ((0, loads, LOAD_LABELS, LOAD_UNITS), (1, accels, ACCEL_LABELS, ACCEL_UNITS)):
+        for j in range(6):
+            ax = axes[2 * block + j // 3, j % 3]
+            _log_panel(ax, rpm, {n: c[:, j] for n, c in curves.items()}, span=1e-7)
+            ax.axvline(marker_rpm, color="k", lw=0.6, ls=":")
+            ax.set_title(f"{labels[j]} [{units[j]}]", fontsize=10)
+        axes[2 * block, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("wheel speed [rpm] (1x order: f = rpm/60)")
     fig.suptitle(title)
     return _save(fig, path)
 

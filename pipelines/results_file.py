@@ -76,7 +76,7 @@ def write_results(path: str | Path, res: CoupleResults) -> Path:
         rpm = res.datasets.get("speed_sweep/rpm")
         for name, arr in res.datasets.items():
             big = arr.ndim >= 3
-            ds = f.create_dataset(name, data=arr, compression="gzip" if big else None, shuffle=big)
+            ds = f.create_dataset(name, data=arr, chunks=True if big else None)
             unit, desc = DESCRIPTIONS.get(name, ("", ""))
             ds.attrs["units"] = unit
             ds.attrs["description"] = desc

@@ -1,0 +1,219 @@
+"""The coupled analysis against independently assembled models and physical limits."""
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import cmg
+from fem.build import build
+from fem.config import PlateConfig
+from fem.plate_file import read_plate, write_plate
+from pipelines import couple
+from pipelines.cmg_plate import drop_zero, harmonic_response, transfers
+
+THETA = np.deg2rad([0.0, 30.0, 135.0, 250.0])
+COARSE = ["mesh.element_size=0.1", "mesh.edge_size=0.025", "frequency.step_hz=2.5"]
+
+
+@pytest.fixture(scope="module")
+def plate_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("couple") / "plate.h5"
+    write_plate(path, build(PlateConfig.load(overrides=COARSE)))
+    return path
+
+
+@pytest.fixture(scope="module")
+def plate(plate_file):
+    return read_plate(plate_file)
+
+
+def assembled_response(params, theta, f_hz, H_plate, force_g):
+    """Independent model: the 18-DOF CMG (point springs, frame 0) + the plate mount impedance
+    Z = H^-1 at the bracket base, solved directly. Returns (load on plate, mount accel) [T, F, 6, k]."""
+    loads, accs = [], []
+    c2 = cmg.point_transfer(cmg.bracket_c2_offset(params))  # u_c2 = P u_c1
+    S = np.zeros((6, 18))
+    S[:, 12:] = c2
+    for t in np.atleast_1d(theta):
+        M, C, G, K, _ = cmg.assembled_matrices(params, params.spin_rad_s, t, base="free", frame="0")
+        f0 = np.zeros((18, force_g.shape[-1]), dtype=complex)
+        f0[:6] = cmg.gimbal_rotation(t) @ force_g
+        lt, at = [], []
+        for k, fk in enumerate(np.atleast_1d(f_hz)):
+            w = 2 * np.pi * fk
+            Zp = np.linalg.inv(H_plate[k])
+            D = K + 1j * w * (C + G) - w**2 * M + S.T @ Zp @ S
+            u = np.linalg.solve(D, f0)
+            u_mount = S @ u
+            lt.append(Zp @ u_mount)  # load on the plate = plate impedance x mount motion
+            at.append(-(w**2) * u_mount)
+        loads.append(lt)
+        accs.append(at)
+    return np.array(loads), np.array(accs)
+
+
+def relerr(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+def test_fbs_equals_assembled_model_at_fundamental(plate):
+    p = cmg.CMGParams.default()
+    W = p.spin_rad_s
+    Hp = plate.receptance([W / (2 * np.pi)])
+    fbs = harmonic_response(p, THETA, np.array([W]), Hp)
+    ref_l, ref_a = assembled_response(p, THETA, [W / (2 * np.pi)], Hp, cmg.imbalance_load(p)[:, None])
+    e_l = relerr(fbs.flexible_load[:, 0], ref_l[:, 0, :, 0])
+    e_a = relerr(fbs.flexible_accel[:, 0], ref_a[:, 0, :, 0])
+    print(f"\nFBS vs assembled at the fundamental: loads {e_l:.1e}, accelerations {e_a:.1e}")
+    assert e_l < 1e-8 and e_a < 1e-8
+
+
+def test_fbs_transfers_equal_assembled_model_at_spot_frequencies(plate):
+    p = cmg.CMGParams.default()
+    f = np.array([0.0625, 17.0, 41.3, 83.0, 100.0, 212.5, 300.0])
+    Hp = plate.receptance(f)
+    tr = transfers(p, THETA, f, Hp)
+    ref_l, ref_a = assembled_response(p, THETA, f, Hp, np.eye(6))
+    # per frequency, relative to the largest entry at that frequency
+    el = max(relerr(tr.flexible_load[:, k], ref_l[:, k]) for k in range(len(f)))
+    ea = max(relerr(tr.flexible_accel[:, k], ref_a[:, k]) for k in range(len(f)))
+    print(f"FBS vs assembled transfers at spot frequencies: loads {el:.1e}, accelerations {ea:.1e}")
+    assert el < 1e-8 and ea < 1e-8
+
+
+def test_rigid_base_equals_cmg_blocked_loads(plate):
+    p = cmg.CMGParams.default()
+    W = p.spin_rad_s
+    fbs = harmonic_response(p, THETA, np.array([W]), plate.receptance([W / (2 * np.pi)]))
+    ref = cmg.blocked_loads(p, THETA)
+    assert relerr(fbs.rigid_load[:, 0], ref) < 1e-10
+    f = np.array([10.0, 100.0, 250.0])
+    tr = transfers(p, THETA, f, plate.receptance(f))
+    ref_t = cmg.blocked_load_transfer(p, THETA, 2 * np.pi * f)
+    assert relerr(tr.rigid_load, ref_t) < 1e-10
+
+
+def _amplitudes_vs_angle(params, plate):
+    theta = np.deg2rad(np.arange(0.0, 360.0, 30.0))
+    W = params.spin_rad_s
+    return harmonic_response(params, theta, np.array([W]), plate.receptance([W / (2 * np.pi)]))
+
+
+def test_rigid_base_symmetries(plate):
+    p = cmg.CMGParams.default()
+    static_only = p.with_overrides({"imbalance.dynamic": 0.0})
+    r = np.abs(_amplitudes_vs_angle(static_only, plate).rigid_load[:, 0])
+    for j in (1, 3):  # Fy, Mx constant
+        assert np.ptp(r[:, j]) / r[:, j].mean() < 1e-6
+    angles = np.arange(0, 360, 30)
+    for j in (0, 2, 4):  # Fx, Fz, My: extremes at multiples of 90 deg
+        assert angles[np.argmax(r[:, j])] % 90 == 0
+        assert angles[np.argmin(r[:, j])] % 90 == 0
+    d = np.abs(_amplitudes_vs_angle(p, plate).rigid_load[:, 0])
+    assert np.ptp(d[:, 1]) / d[:, 1].mean() < 1e-6  # Fy constant with the defaults
+    mx = d[:, 3]
+    print("defaults, rigid Mx over theta: mean", mx.mean(), "max deviation", np.abs(mx / mx.mean() - 1).max())
+    assert np.abs(mx / mx.mean() - 1).max() < 0.12
+    f = np.abs(_amplitudes_vs_angle(p, plate).flexible_load[:, 0])
+    assert np.all(np.ptp(f, axis=0) / f.mean(axis=0) > 0.05)  # on the flexible plate all six vary
+
+
+def test_very_stiff_plate_gives_rigid_base_loads(plate):
+    p = cmg.CMGParams.default()
+    W = p.spin_rad_s
+    stiff = 1e-6 * plate.receptance([W / (2 * np.pi)])
+    res = harmonic_response(p, THETA, np.array([W]), stiff)
+    err = np.abs(res.flexible_load - res.rigid_load).max() / np.abs(res.rigid_load).max()
+    print(f"stiff plate (receptance x 1e-6) vs rigid base: {err:.1e}")
+    assert err < 1e-3
+
+
+def test_power_into_damped_plate_is_non_negative(plate):
+    p = cmg.CMGParams.default()
+    res = _amplitudes_vs_angle(p, plate)
+    power = res.power_into_plate()
+    print("power into the plate [W]:", power.ravel())
+    assert np.all(power >= 0)
+    # also along the speed sweep
+    rpm = np.linspace(100, 10000, 199)
+    sweep = harmonic_response(p, np.deg2rad([0.0, 60.0]), rpm * np.pi / 30, plate.receptance(rpm / 60))
+    assert np.all(sweep.power_into_plate() >= -1e-12 * np.abs(sweep.power_into_plate()).max())
+
+
+def test_traditional_method_is_blocked_load_on_bare_plate(plate):
+    p = cmg.CMGParams.default()
+    W = p.spin_rad_s
+    Hp = plate.receptance([W / (2 * np.pi)])
+    res = harmonic_response(p, THETA, np.array([W]), Hp)
+    ref = -(W**2) * np.einsum("ij,tj->ti", Hp[0], cmg.blocked_loads(p, THETA))
+    assert relerr(res.traditional_accel[:, 0], ref) < 1e-12
+
+
+def test_zero_hz_is_skipped_not_nan():
+    f = drop_zero(np.array([0.0, 0.5, 1.0]))
+    assert f.tolist() == [0.5, 1.0]
+    with pytest.raises(ValueError):
+        cmg.flywheel_gimbal_receptance(cmg.CMGParams.default(), np.array([0.0]))
+
+
+def test_pipeline_end_to_end(plate_file, tmp_path):
+    out = tmp_path / "res"
+    rc = couple.main(["--plate", str(plate_file), "--out", str(out), "--angles", "0,90,200", "--sweep", "0:10000:500",
+                      "--uff", "--quiet"])
+    assert rc == 0
+    with h5py.File(out / "results.h5") as f:
+        T, F, S = 3, len(f["frequency_hz"]), len(f["speed_sweep/rpm"])
+        assert f["frequency_hz"][0] > 0 and S == 20
+        assert f.attrs["schema"] == "cmgplate.results" and f.attrs["spin_speed_rpm"] == 6000.0
+        assert "plate_file_sha256" in f.attrs and "cmg_parameters_toml" in f.attrs
+        shapes = {
+            "gimbal_angle_deg": (T,), "flexible/reaction_load_fundamental": (T, 6), "rigid/reaction_load_fundamental": (T, 6),
+            "flexible/mount_accel_fundamental": (T, 6), "traditional/mount_accel_fundamental": (T, 6),
+            "flexible/load_transfer": (T, F, 6, 6), "flexible/accel_transfer": (T, F, 6, 6), "rigid/load_transfer": (T, F, 6, 6),
+            "speed_sweep/rpm": (S,), "speed_sweep/flexible_load": (T, S, 6), "speed_sweep/rigid_load": (T, S, 6),
+            "speed_sweep/flexible_accel": (T, S, 6),
+        }
+        for name, shape in shapes.items():
+            assert f[name].shape == shape, name
+        assert f["flexible/load_transfer"].dtype == np.complex128
+        # the fundamental equals the transfer at 100 Hz times the imbalance load (100 Hz is on the 2.5 Hz grid)
+        k = int(np.argmin(np.abs(f["frequency_hz"][()] - 100.0)))
+        imb = cmg.imbalance_load(cmg.CMGParams.default())
+        np.testing.assert_allclose(f["flexible/load_transfer"][:, k] @ imb, f["flexible/reaction_load_fundamental"][()],
+                                   rtol=1e-6, atol=1e-9)
+    for name in ("table5.csv", "traditional_error.csv", "fig15_reaction_loads.png", "mount_accel_vs_angle.png",
+                 "speed_sweep_theta0.png", "transfers_theta0.uff"):
+        assert (out / name).stat().st_size > 100, name
+    import pyuff
+
+    sets = pyuff.UFF(str(out / "transfers_theta0.uff")).read_sets()
+    assert len(sets) == 108 and sets[0]["type"] == 58
+
+
+def test_missing_and_stale_plate_file(tmp_path, plate_file, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert couple.main(["--quiet"]) == 2
+    assert "python -m pipelines.build_plate" in capsys.readouterr().err
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "plate.h5").write_bytes(Path(plate_file).read_bytes())  # coarse, not the defaults
+    assert couple.main(["--quiet", "--no-plots", "--angles", "0", "--sweep", "0:1000:500"]) == 2
+    err = capsys.readouterr().err
+    assert "stale" in err and "build_plate" in err
+    assert not (tmp_path / "out" / "results.h5").exists()
+    assert couple.main(["--quiet", "--no-plots", "--angles", "0", "--sweep", "0:1000:500", "--allow-stale"]) == 0
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--set", "flywheel.mas=5"], "flywheel.mas"),
+    (["--set", "flywheel.mass=-1"], "flywheel.mass"),
+    (["--angles", "ten"], "--angles"),
+    (["--sweep", "100:0:10"], "--sweep"),
+])
+def test_bad_input(plate_file, tmp_path, capsys, args, match):
+    rc = couple.main(["--plate", str(plate_file), "--out", str(tmp_path / "o"), "--quiet", *args])
+    assert rc == 2
+    assert match in capsys.readouterr().err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
