@@ -7,7 +7,7 @@ Substructures (DOF labels ``point+DIR``):
 - ``bracket`` (II): points ``bracket_c1`` (COM) and ``bracket_c2`` (base centre), frame 0;
 - ``plate``: point ``mount`` (reference point on the plate top surface), plate axes = frame 0.
 
-Connections:
+Connections (see ``CMGOnBase`` for the order in which they are made):
 
 - ``gimbal_joint`` (connection 1, flexible: gimbal bearings + servo), joint
   matrices in frame g; the bracket side is rotated into frame g by
@@ -55,31 +55,71 @@ def cmg_substructures(params: cmg.CMGParams, frequency_hz: np.ndarray, spin_rad_
     ]
 
 
-def gimbal_joint(params: cmg.CMGParams, theta_rad: np.ndarray) -> Connection:
-    """Connection 1 between the gimbal COM (frame g) and the bracket COM (frame 0), per gimbal angle."""
+def gimbal_joint(params: cmg.CMGParams, theta_rad: np.ndarray, base: str = "base") -> Connection:
+    """Connection 1 between the gimbal COM (frame g) and the bracket COM c1 (frame 0) of ``base``, per angle."""
     K, C = cmg.gimbal_connection(params)
     to_g = np.swapaxes(cmg.rotation_y(np.asarray(theta_rad, dtype=float)), -1, -2)  # x_g = R_y^T x_0
-    return Connection(("flywheel_gimbal", "gimbal"), ("bracket", "bracket_c1"), frame_b=to_g,
+    return Connection(("flywheel_gimbal", "gimbal"), (base, "bracket_c1"), frame_b=to_g,
                       stiffness=K, damping=C, name="gimbal_joint")
 
 
-def plate_substructure(frequency_hz: np.ndarray, receptance: np.ndarray, mount: str = "mount") -> Substructure:
+def plate_substructure(frequency_hz: np.ndarray, receptance: np.ndarray) -> Substructure:
     """The plate's 6x6 mount receptance [F, 6, 6] as a substructure with point ``mount``."""
     labels = [f"mount+{d}" for d in cmg.DIRECTIONS]
     return Substructure("plate", frequency_hz, receptance, labels)
 
 
-def assemblies(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray, spin_rad_s,
-               plate_receptance: np.ndarray | None) -> tuple[Assembly | None, Assembly]:
-    """(flexible, rigid) assemblies; flexible is None when no plate receptance is given."""
-    parts = cmg_substructures(params, frequency_hz, spin_rad_s)
-    joint = gimbal_joint(params, theta_rad)
-    rigid = Assembly(parts, [joint, Connection.to_ground(("bracket", "bracket_c2"), name=MOUNT_JOINT)])
-    if plate_receptance is None:
-        return None, rigid
-    plate = plate_substructure(frequency_hz, plate_receptance)
-    flexible = Assembly(parts + [plate], [joint, Connection(("bracket", "bracket_c2"), ("plate", "mount"), name=MOUNT_JOINT)])
-    return flexible, rigid
+class CMGOnBase:
+    """The CMG on the flexible plate (``plate_receptance`` given) or on a rigid base (None).
+
+    Coupled in two steps with the generic engine (order independence makes
+    this identical to coupling all at once, and it keeps the gimbal-angle
+    dependent interface at 6 DOFs instead of 12):
+
+    1. ``base`` = bracket + plate through the rigid mount connection (or the
+       bracket bolted to the rigid ground): independent of the gimbal angle;
+       its mount interface force per unit load at c1 is kept;
+    2. substructure I + ``base`` through the gimbal joint (batched over angles).
+
+    The mount reaction load (load of the CMG on the plate or base, plate
+    axes, moments about the mount point) is the step-1 interface force driven
+    by the step-2 joint load on the bracket at c1.
+    """
+
+    def __init__(self, params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray, spin_rad_s,
+                 plate_receptance: np.ndarray | None):
+        fw, bracket = cmg_substructures(params, frequency_hz, spin_rad_s)
+        self.flexible = plate_receptance is not None
+        c1 = ("bracket", "bracket_c1")
+        if self.flexible:
+            plate = plate_substructure(frequency_hz, plate_receptance)
+            step1 = Assembly([bracket, plate], [Connection(("bracket", "bracket_c2"), ("plate", "mount"), name=MOUNT_JOINT)])
+            dofs = [c1, ("plate", "mount")]
+            labels = list(cmg.dof_labels("bracket_c1", "mount"))
+        else:
+            step1 = Assembly([bracket], [Connection.to_ground(("bracket", "bracket_c2"), name=MOUNT_JOINT)])
+            dofs, labels = [c1], list(cmg.dof_labels("bracket_c1"))
+        self.base = step1.coupled("base", dofs, labels)
+        self._mount_per_c1 = step1.interface_force_transfer(c1)[MOUNT_JOINT]  # [F, 6, 6]
+        self.joint = gimbal_joint(params, theta_rad)
+        self.assembly = Assembly([fw, self.base], [self.joint])
+
+    def load_transfer(self) -> np.ndarray:
+        """Load on the plate/base per unit flywheel load (frame g), [T, F, 6, 6]."""
+        lam = self.assembly.interface_force_transfer(FLYWHEEL)["gimbal_joint"]
+        on_c1 = self.joint.force_on("b", lam, transfer=True)  # joint load on the bracket at c1, frame 0
+        return self._mount_per_c1 @ on_c1
+
+    def mount_receptance(self) -> np.ndarray:
+        """Plate mount displacement per unit flywheel load, [T, F, 6, 6] (flexible only)."""
+        return self.assembly.receptance(("base", "mount"), FLYWHEEL)
+
+    def response(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(mount load [T, F, 6], mount displacement [T, F, 6] or None) for flywheel loads ``force`` [F, 6]."""
+        out = ("base", "mount") if self.flexible else None
+        r = self.assembly.response(force, FLYWHEEL, out)
+        on_c1 = self.joint.force_on("b", r.interface_forces["gimbal_joint"])
+        return (self._mount_per_c1 @ on_c1[..., None])[..., 0], r.displacement
 
 
 @dataclass
@@ -99,12 +139,12 @@ class Transfers:
 def transfers(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray,
               plate_receptance: np.ndarray) -> Transfers:
     """Transfer functions over a grid (0 Hz must already be removed)."""
-    flex, rigid = assemblies(params, theta_rad, frequency_hz, params.spin_rad_s, plate_receptance)
+    spin = params.spin_rad_s
+    flex = CMGOnBase(params, theta_rad, frequency_hz, spin, plate_receptance)
+    rigid = CMGOnBase(params, theta_rad, frequency_hz, spin, None)
     w2 = (2 * np.pi * np.asarray(frequency_hz)) ** 2
-    load_f = flex.interface_force_transfer(FLYWHEEL)[MOUNT_JOINT]
-    accel_f = -w2[:, None, None] * flex.receptance(("plate", "mount"), FLYWHEEL)
-    load_r = rigid.interface_force_transfer(FLYWHEEL)[MOUNT_JOINT]
-    return Transfers(np.asarray(frequency_hz), load_f, accel_f, load_r)
+    accel_f = -w2[:, None, None] * flex.mount_receptance()
+    return Transfers(np.asarray(frequency_hz), flex.load_transfer(), accel_f, rigid.load_transfer())
 
 
 @dataclass
@@ -134,13 +174,10 @@ def harmonic_response(params: cmg.CMGParams, theta_rad: np.ndarray, spin_rad_s: 
     if np.any(spin <= 0):
         raise ValueError("spin speeds must be > 0 rad/s (0 rpm has no imbalance load)")
     f = spin / (2 * np.pi)
-    flex, rigid = assemblies(params, theta_rad, f, spin, plate_receptance)
     force = np.stack([cmg.imbalance_load(params, s) for s in spin])  # [S, 6], frame g
-    rf = flex.response(force, FLYWHEEL, ("plate", "mount"))
-    rr = rigid.response(force, FLYWHEEL)
-    load_f = rf.interface_forces[MOUNT_JOINT]
-    load_r = rr.interface_forces[MOUNT_JOINT]
+    load_f, disp_f = CMGOnBase(params, theta_rad, f, spin, plate_receptance).response(force)
+    load_r, _ = CMGOnBase(params, theta_rad, f, spin, None).response(force)
     w2 = spin**2
-    accel_f = -w2[:, None] * rf.displacement
+    accel_f = -w2[:, None] * disp_f
     accel_t = -w2[:, None] * np.einsum("sij,tsj->tsi", plate_receptance, load_r)
     return Harmonic(f, load_f, load_r, accel_f, accel_t)

@@ -1,0 +1,140 @@
+"""Couple benchmark: ``python bench/couple.py [--plate out/plate.h5]``.
+
+Times the whole default coupled analysis (12 gimbal angles x 4800 frequencies,
+flexible and rigid: load and acceleration transfers, fundamentals, no
+plotting or file output) done by the project (``pipelines.cmg_plate`` on the
+``coupling`` engine) against the same analysis done with the common script
+recipe: stack all substructure receptances block-diagonally, form the full
+coupled receptance ``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with
+``np.linalg.pinv`` (vectorized over frequency, as in pyFBS examples) for every
+gimbal angle, then read the interface forces and the mount response off it.
+Both run in this process on the same data; their results are compared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
+import cmg  # noqa: E402
+from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa: E402
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores"
+
+
+def project_analysis(params, theta, freq, H, W, H_spin):
+    tr = transfers(params, theta, freq, H)
+    fund = harmonic_response(params, theta, np.array([W]), H_spin)
+    return tr, fund
+
+
+def pinv_recipe(params, theta, freq, H, W, H_spin):
+    """Full coupled matrix with pinv per angle (frequencies stacked), flexible and rigid."""
+    out = {}
+    for kind, f, Hp, spin in (("grid", freq, H, params.spin_rad_s), ("fund", np.array([W / (2 * np.pi)]), H_spin, W)):
+        w = 2 * np.pi * f
+        YI = cmg.flywheel_gimbal_receptance(params, w, spin)  # [F,12,12] frame g
+        YB = cmg.bracket_receptance(params, w)  # [F,12,12] frame 0
+        Gam = cmg.gimbal_connection_receptance(params, w)  # [F,6,6] frame g
+        n = 30
+        Y = np.zeros((len(f), n, n), dtype=complex)
+        Y[:, :12, :12], Y[:, 12:24, 12:24], Y[:, 24:, 24:] = YI, YB, Hp
+        loads, accs, rigid = [], [], []
+        for t in theta:
+            R = cmg.gimbal_rotation(t)  # x_0 = T x_g
+            # flexible: 12 interface rows: gimbal(g) - R^T bracket_c1(0) ; bracket_c2 - plate mount
+            B = np.zeros((12, n))
+            B[:6, 6:12] = np.eye(6)
+            B[:6, 12:18] = -R.T
+            B[6:, 18:24] = np.eye(6)
+            B[6:, 24:30] = -np.eye(6)
+            G = np.zeros((len(f), 12, 12), dtype=complex)
+            G[:, :6, :6] = Gam
+            YBt = Y @ B.T
+            Yc = Y - YBt @ np.linalg.pinv(B @ YBt + G) @ (B @ Y)
+            lam = np.linalg.pinv(B @ YBt + G) @ (B @ Y[:, :, :6])  # interface forces per unit flywheel load
+            loads.append(lam[:, 6:])
+            accs.append(-(w**2)[:, None, None] * Yc[:, 24:30, :6])
+            # rigid base: drop the plate, bracket_c2 to ground
+            Br = B[:, :24].copy()
+            Br[6:, 18:24] = np.eye(6)
+            Yr = Y[:, :24, :24]
+            YBr = Yr @ Br.T
+            lam_r = np.linalg.pinv(Br @ YBr + G) @ (Br @ Yr[:, :, :6])
+            rigid.append(lam_r[:, 6:])
+        out[kind] = (np.array(loads), np.array(accs), np.array(rigid))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
+    p.add_argument("--repeat", type=int, default=3)
+    args = p.parse_args()
+    if args.plate.is_file():
+        from fem.plate_file import read_plate
+
+        plate = read_plate(args.plate)
+        f_all, H_all, rec = plate.frequency_hz, plate.H, plate.receptance
+    else:
+        print(f"{args.plate} not found: building the default plate in memory (python -m pipelines.build_plate makes it)")
+        from fem.build import build
+        from fem.config import PlateConfig
+        from fem.frf import modal_frf
+
+        b = build(PlateConfig.load())
+        f_all, H_all = b.frequency_hz, b.H
+        rec = lambda fr: modal_frf(2 * np.pi * np.asarray(fr), b.modes.omega, b.mount_shapes.T, b.damping,  # noqa: E731
+                                   b.residual, b.residual2)
+    params = cmg.CMGParams.default()
+    theta = np.deg2rad(np.arange(0, 360, 30))
+    freq = drop_zero(f_all)
+    H = H_all[f_all > 0][:, :6, :6]
+    W = params.spin_rad_s
+    H_spin = rec([W / (2 * np.pi)])[:, :6, :6]
+    print(f"machine: {machine()}; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
+
+    def best(fn):
+        ts = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            r = fn()
+            ts.append(time.perf_counter() - t0)
+        return min(ts), r
+
+    t_proj, (tr, fund) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin))
+    t_pinv, ref = best(lambda: pinv_recipe(params, theta, freq, H, W, H_spin))
+    lf, af, lr = ref["grid"]
+
+    def rel(a, b):
+        return float(np.max(np.abs(a - b).max(axis=(-1, -2)) / np.abs(b).max(axis=(-1, -2))))
+
+    print(f"\n{'method':<46s} {'time [s]':>9s} {'ratio':>7s}")
+    print(f"{'project (coupling engine, only what is asked)':<46s} {t_proj:9.3f} {1.0:7.2f}")
+    print(f"{'full coupled matrix, np.linalg.pinv per angle':<46s} {t_pinv:9.3f} {t_pinv / t_proj:7.2f}")
+    print("\nagreement (max over angles/frequencies of the per-sample error relative to the largest entry):")
+    print(f"  flexible load transfer {rel(tr.flexible_load, lf):.1e}, accel transfer {rel(tr.flexible_accel, af):.1e}, "
+          f"rigid load transfer {rel(tr.rigid_load, lr):.1e}")
+    fl = ref["fund"][0][:, 0] @ cmg.imbalance_load(params)
+    print(f"  fundamental flexible loads {np.abs(fund.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e}")
+
+
+if __name__ == "__main__":
+    main()
