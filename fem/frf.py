@@ -139,8 +139,10 @@ def direct_frf(
 
     One sparse LU per frequency (a reference method, deliberately simple).
     For ``modal_ratio`` damping the retained modes (``modes_omega`` [m] rad/s,
-    ``modes_shapes`` [ndof, m]) define ``C``; the low-rank damping term is kept
-    as a bordered sparse system so no dense ``C`` is formed.
+    ``modes_shapes`` [ndof, m]) define ``C = U diag(c) U^T`` (``U = M Phi``); the
+    low-rank term is handled by the Woodbury identity around one real sparse LU
+    of ``K - w^2 M`` per frequency, so no dense ``C`` is formed (the grid must
+    not hit an undamped natural frequency exactly).
     """
     K = sp.csc_matrix(K)
     M = sp.csc_matrix(M)
@@ -152,19 +154,20 @@ def direct_frf(
     if damping.model == "modal_ratio":
         if modes_omega is None or modes_shapes is None:
             raise ValueError("direct_frf with modal_ratio damping needs the retained modes")
-        Ub = sp.csc_matrix(M @ modes_shapes)  # n x m
+        Ub_dense = np.asarray(M @ modes_shapes)  # n x m
         c = 2.0 * damping.value * modes_omega  # modal damping coefficients
-        m = len(c)
     for k, w in enumerate(tqdm(omega, desc="direct FRF", disable=not progress, unit="freq")):
         if damping.model == "loss_factor":
             A = (K * (1.0 + 1j * damping.value) - w * w * M).tocsc()
             X = spla.splu(A).solve(rhs)
         elif w == 0.0:
-            X = spla.splu(K.astype(complex)).solve(rhs)
+            X = spla.splu(K).solve(rhs.real).astype(complex)
         else:
-            # [[K - w^2 M, Ub], [Ub^T, -diag(1/(i w c))]] [x; y] = [f; 0]
-            D = sp.diags(-1.0 / (1j * w * c))
-            A = sp.bmat([[K - w * w * M, Ub], [Ub.T, D]], format="csc").astype(complex)
-            X = spla.splu(A).solve(np.vstack([rhs, np.zeros((m, nd))]))[:n]
+            # Woodbury on (K - w^2 M) + Ub diag(i w c) Ub^T: one real sparse LU per frequency
+            lu = spla.splu((K - w * w * M).tocsc())
+            Z = lu.solve(np.hstack([rhs.real, Ub_dense]))
+            X0, AU = Z[:, :nd], Z[:, nd:]
+            small = np.diag(1.0 / (1j * w * c)) + Ub_dense.T @ AU
+            X = X0 - AU @ np.linalg.solve(small, Ub_dense.T @ X0)
         H[k] = X[dofs]
     return H

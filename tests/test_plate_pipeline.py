@@ -134,6 +134,7 @@ BAD = [
      "laminate.layers.0.thickness"),
     (["--set", "mounts.0.center=[1.2, 0.25]"], "outside the plate"),
     (["--set", "mesh.element_size=0.2", "--set", "mesh.edge_size=0.2"], "not resolved"),
+    (["--set", "mesh.growth=0.5"], "mesh.growth"),
     (["--set", "boundary.edges={hole=\"clamped\"}"], "no boundary named 'hole'"),
     (["--set", "frequency.stop_hz=-5"], "frequency.stop_hz"),
     (["--set", "damping.model=\"viscous\""], "damping.model"),
@@ -147,7 +148,7 @@ BAD = [
 @pytest.mark.parametrize("args, match", BAD, ids=[b[1] for b in BAD])
 def test_bad_input_clear_error_and_no_output(tmp_path, capsys, args, match):
     out = tmp_path / "plate.h5"
-    rc = build_plate.main(args + ["--out", str(out), "--quiet"])
+    rc = build_plate.main(COARSE + args + ["--out", str(out), "--quiet"])
     err = capsys.readouterr().err
     assert rc == 2
     assert match in err, err
