@@ -14,29 +14,18 @@ Both run in this process on the same data; their results are compared.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from _machine import machine  # noqa: E402  (before the bench folder leaves sys.path)
+
 sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 import cmg  # noqa: E402
 from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa: E402
-
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores"
 
 
 def project_analysis(params, theta, freq, H, W, H_spin):

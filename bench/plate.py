@@ -12,32 +12,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import resource
 import subprocess
 import sys
 import time
 
 import numpy as np
+from _machine import machine
 
 MESHES = {
     "coarse": ["mesh.element_size=0.1", "mesh.edge_size=0.02"],
     "default": [],
     "fine": ["mesh.element_size=0.025", "mesh.edge_size=0.002", "mesh.growth=1.2"],
 }
-
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 def one(name: str) -> dict:
@@ -48,8 +35,8 @@ def one(name: str) -> dict:
     cfg = PlateConfig.load(overrides=MESHES[name])
     res = build(cfg)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {"mesh": name, "elements": int(res.model.mesh.t.shape[1]), "dofs": int(res.model.Kr.shape[0]),
-            "modes": len(res.modes), **{k: float(v) for k, v in res.timings.items()}, "peak_MB": peak}
+    return {"name": name, "elements": int(res.model.mesh.t.shape[1]), "dofs": int(res.model.Kr.shape[0]),
+            "modes": len(res.modes), **{f"t_{k}": float(v) for k, v in res.timings.items()}, "peak_MB": peak}
 
 
 def direct_vs_modal(name: str) -> dict:
@@ -91,8 +78,8 @@ def main() -> None:
     print(f"\n{'mesh':<8s} {'elements':>8s} {'DOFs':>7s} {'modes':>5s} {'assembly':>9s} {'eigen':>7s} {'FRF':>6s} "
           f"{'CB':>6s} {'peak MB':>8s}")
     for r in rows:
-        print(f"{r['mesh']:<8s} {r['elements']:8d} {r['dofs']:7d} {r['modes']:5d} {r['assembly']:9.2f} {r['eigen']:7.2f} "
-              f"{r['frf']:6.2f} {r['craig_bampton']:6.2f} {r['peak_MB']:8.0f}")
+        print(f"{r['name']:<8s} {r['elements']:8d} {r['dofs']:7d} {r['modes']:5d} {r['t_assembly']:9.2f} {r['t_eigen']:7.2f} "
+              f"{r['t_frf']:6.2f} {r['t_craig_bampton']:6.2f} {r['peak_MB']:8.0f}")
     print("(seconds; FRF = static solve + residual terms + 4801-point modal synthesis)")
     d = direct_vs_modal(args.direct_mesh)
     print(f"\nFRF on the full grid, {d['mesh']} mesh ({d['dofs']} DOFs), {d['freqs']} frequencies, 6x6 mount receptance:")

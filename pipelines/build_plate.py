@@ -78,18 +78,15 @@ def main(argv: list[str] | None = None) -> int:
         wall["write_h5"] = time.perf_counter() - t0
         bar.update()
         stem = out.with_suffix("")
-        if cfg.data["output"]["vtu"]:
-            t0 = time.perf_counter()
-            bar.set_postfix_str("write VTU")
-            write_modes_vtu(f"{stem}_modes.vtu", result)
-            wall["write_vtu"] = time.perf_counter() - t0
-            bar.update()
-        if cfg.data["output"]["png"]:
-            t0 = time.perf_counter()
-            bar.set_postfix_str("write PNG")
-            write_summary_png(f"{stem}_summary.png", result)
-            wall["write_png"] = time.perf_counter() - t0
-            bar.update()
+        extras = [("vtu", "write VTU", write_modes_vtu, f"{stem}_modes.vtu"),
+                  ("png", "write PNG", write_summary_png, f"{stem}_summary.png")]
+        for key, step, writer, path in extras:
+            if cfg.data["output"][key]:
+                t0 = time.perf_counter()
+                bar.set_postfix_str(step)
+                writer(path, result)
+                wall[f"write_{key}"] = time.perf_counter() - t0
+                bar.update()
         bar.close()
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
