@@ -1,0 +1,307 @@
+"""The nonlinear multibody model of the CMG on the plate (or on a rigid base), in Exudyn.
+
+Global frame = plate axes, origin at the mount reference point (frame a).
+No gravity (the DSM has none). Nothing here uses the linearized CMG
+matrices: only the parameters.
+
+Bodies (all rigid, full nonlinear rigid-body dynamics):
+
+- flywheel: :class:`~.imbalance.UnbalancedFlywheel` (COM offset, tilted
+  principal axes), node at its geometric centre, rotation-vector Lie-group
+  node (exact rotation update for the 100 Hz spin), attitude ``R_y(theta)`` at
+  t = 0. **Free spin**: initial angular velocity W about zf and no drive
+  torque. The bearings have no torsional stiffness about the spin axis, as in
+  the DSM, so the spin is a free coordinate; only the tiny torque of the
+  bearing forces on the offset COM acts on it (the recorded spin rate shows it:
+  |dW/W| ~ 1e-9 at the defaults). A speed drive (motor constraint relative to the
+  gimbal, as in the paper's Adams model) would tie the flywheel's polar
+  inertia to the gimbal's zg rotation, which the DSM does not do.
+- gimbal: principal inertias about its COM in frame g, Lie-group node, attitude
+  ``R_y(theta)`` (held there by the servo spring).
+- bracket: principal inertias about its COM, Tait-Bryan node (its rotations
+  stay ~1e-7 rad). With a Lie-group node here the generic joint to the plate's
+  mount node returned wrong loads in exudyn 1.13.6; the Tait-Bryan node does not.
+
+COMs of all three at ``[0, 0, l]`` (coincide at every theta: the gimbal turns
+about its COM). Connections, each damping ``c = beta k``:
+
+- flywheel bearings: two point spring-dampers at ``+-d_f`` on zf (flywheel
+  geometric axis to gimbal housing), radial k_r, axial k_a, axes of frame g;
+  none about the spin axis (zero rotational stiffness).
+- gimbal bearings: two point spring-dampers at ``+-d_g`` on y0 (gimbal to
+  bracket), radial k_r (x0, z0), axial k_a (y0).
+- servo: torsional spring-damper k_s about y0 between gimbal and bracket,
+  zero at the initial attitude.
+- bracket base c2 (``[0, 0, -l]`` from its COM) joined rigidly (generic joint,
+  all six axes) to the plate's mount node, or to the ground (rigid base).
+
+Plate: :class:`~.plate_body.PlateSuperelement` as an ``ObjectGenericODE2`` on
+one Tait-Bryan node per mount (u_b: its coordinates are the small
+displacement and rotation of the mount reference point) plus a generic node
+with the modal coordinates q.
+
+Outputs, sampled at 2048 Hz: the joint reaction (load by the CMG on the
+plate/base at the mount point); on the plate also the mount node's
+coordinate accelerations (= ``[a, alpha]`` to first order) and the load from
+the superelement's own equations ``f_b = M_b x'' + C_b x' + K_b x`` (a check of
+the joint reaction), and the flywheel spin rate.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cmg import CMGParams
+
+from .imbalance import rot_y, unbalanced_flywheel
+from .plate_body import PlateSuperelement
+
+__all__ = [
+    "IntegrationSettings",
+    "TimeHistory",
+    "JOINT_TORQUE_SIGNS",
+    "exudyn_version",
+    "simulate",
+]
+
+# Exudyn's rigid generic joint writes its rotation constraints as
+# [z0.y1, z0.x1, x0.y1] = [phi_x, -phi_y, -phi_z] for a small relative rotation
+# phi, so its TorqueLocal multipliers are [tau_x, -tau_y, -tau_z] of the torque
+# on marker 0's body (ForceLocal is the force on marker 0's body as it is).
+# tests/test_validate_model.py pins this on a static case.
+JOINT_TORQUE_SIGNS = np.array([1.0, -1.0, -1.0])
+
+
+def _exudyn():
+    try:
+        import exudyn
+        import exudyn.itemInterface as items
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "the multibody validation needs Exudyn: pip install -e .[validate]"
+        ) from exc
+    return exudyn, items
+
+
+def exudyn_version() -> str:
+    """Installed Exudyn version (ImportError with the install hint if missing)."""
+    return str(_exudyn()[0].__version__)
+
+
+@dataclass(frozen=True)
+class IntegrationSettings:
+    """Fixed-step implicit integration (generalized-alpha) and sampling.
+
+    step_s: integration step [s] (an integer fraction of the sample period);
+    duration_s: simulated time [s] from rest; settle_s: start-up time not used
+    for the amplitudes [s]; sample_rate_hz: sensor sampling [Hz];
+    spectral_radius: generalized-alpha rho_inf (1 = trapezoidal rule, no
+    numerical damping).
+    """
+
+    step_s: float = 2.0**-15
+    duration_s: float = 4.0
+    settle_s: float = 1.0
+    sample_rate_hz: float = 2048.0
+    spectral_radius: float = 0.9
+
+    def __post_init__(self) -> None:
+        for name in ("step_s", "duration_s", "sample_rate_hz"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not (np.isfinite(self.settle_s) and 0.0 <= self.settle_s < self.duration_s):
+            raise ValueError(
+                f"settle time must be in [0, duration) = [0, {self.duration_s:g}) s, got {self.settle_s!r}"
+            )
+        if not 0.0 <= self.spectral_radius <= 1.0:
+            raise ValueError(f"spectral_radius must be in [0, 1], got {self.spectral_radius!r}")
+        ratio = 1.0 / (self.sample_rate_hz * self.step_s)
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"the step {self.step_s:g} s must divide the sample period 1/{self.sample_rate_hz:g} s "
+                "an integer number of times"
+            )
+        if abs(self.duration_s / self.step_s - round(self.duration_s / self.step_s)) > 1e-6:
+            raise ValueError(f"duration {self.duration_s:g} s is not an integer number of steps {self.step_s:g} s")
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration_s / self.step_s))
+
+
+@dataclass
+class TimeHistory:
+    """Sampled results of one run (plate axes, SI).
+
+    t [N] s; load [N, 6]: joint reaction = load by the CMG on the plate/base
+    at the mount point, moments about it; accel [N, 6] mount acceleration
+    (plate only); plate_load [N, 6] the same load from the superelement
+    equations (plate only); spin_rate [N] rad/s; wall_s: integration wall time.
+    """
+
+    t: NDArray[np.float64]
+    load: NDArray[np.float64]
+    accel: NDArray[np.float64] | None
+    plate_load: NDArray[np.float64] | None
+    spin_rate: NDArray[np.float64]
+    wall_s: float
+    n_steps: int
+
+
+def _inertia6(j: NDArray) -> list[float]:
+    """Exudyn inertia order [Jxx, Jyy, Jzz, Jyz, Jxz, Jxy]."""
+    return [j[0, 0], j[1, 1], j[2, 2], j[1, 2], j[0, 2], j[0, 1]]
+
+
+def _rotvec(r: NDArray) -> list[float]:
+    """Rotation vector of a rotation matrix (for the Lie-group node reference)."""
+    from scipy.spatial.transform import Rotation
+
+    return list(Rotation.from_matrix(r).as_rotvec())
+
+
+class _Builder:
+    """Adds the items of one model to an Exudyn system (see module docstring)."""
+
+    def __init__(self, params: CMGParams, theta_rad: float):
+        self.exu, self.items = _exudyn()
+        self.sc = self.exu.SystemContainer()
+        self.mbs = self.sc.AddSystem()
+        self.p = params
+        self.theta = float(theta_rad)
+        self.sensors: dict[str, list[int]] = {}
+
+    def sensor_node(self, name: str, node: int, kind: str) -> None:
+        ov = getattr(self.exu.OutputVariableType, kind)
+        s = self.mbs.AddSensor(self.items.SensorNode(nodeNumber=node, outputVariableType=ov,
+                                                     storeInternal=True, writeToFile=False))
+        self.sensors.setdefault(name, []).append(s)
+
+    def sensor_object(self, name: str, obj: int, kind: str) -> None:
+        ov = getattr(self.exu.OutputVariableType, kind)
+        s = self.mbs.AddSensor(self.items.SensorObject(objectNumber=obj, outputVariableType=ov,
+                                                       storeInternal=True, writeToFile=False))
+        self.sensors.setdefault(name, []).append(s)
+
+    def marker(self, body: int, position, rotation=None) -> int:
+        r = np.eye(3) if rotation is None else np.asarray(rotation)
+        ht = self.exu.HT(rotation=r, translation=list(np.asarray(position, dtype=float)))
+        return self.mbs.AddMarker(self.items.MarkerBodyRigid(bodyNumber=body, localHT=ht))
+
+    def spring(self, body0: int, pos0, rot0, body1: int, pos1, rot1, k6) -> int:
+        """Spring-damper on the relative motion of two body frames (components in marker 0's frame)."""
+        k = np.diag(np.asarray(k6, dtype=float))
+        return self.mbs.AddObject(self.items.ObjectConnectorRigidBodySpringDamper(
+            markerNumbers=[self.marker(body0, pos0, rot0), self.marker(body1, pos1, rot1)],
+            stiffness=k, damping=self.p.damping_beta * k))
+
+    def bodies(self) -> tuple[int, int, int]:
+        """Flywheel, gimbal and bracket bodies with their bearing and servo connections."""
+        it, p = self.items, self.p
+        l = p.com_height
+        com = [0.0, 0.0, l]
+        rg = rot_y(self.theta)
+        fly = unbalanced_flywheel(p)
+        n_f = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(
+            referenceCoordinates=com + _rotvec(rg),
+            initialVelocities=[0.0, 0.0, 0.0, 0.0, 0.0, p.spin_rad_s]))  # local angular velocity
+        b_f = self.mbs.AddObject(it.ObjectRigidBody(
+            mass=fly.mass, inertia=_inertia6(fly.inertia_reference), centerOfMass=list(fly.com_offset), nodeNumber=n_f))
+        g = p.gimbal
+        n_g = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(referenceCoordinates=com + _rotvec(rg)))
+        b_g = self.mbs.AddObject(it.ObjectRigidBody(
+            mass=g.mass, inertia=[g.inertia_x, g.inertia_y, g.inertia_z, 0.0, 0.0, 0.0], nodeNumber=n_g))
+        b = p.bracket
+        n_b = self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=com + [0.0, 0.0, 0.0]))
+        b_b = self.mbs.AddObject(it.ObjectRigidBody(
+            mass=b.mass, inertia=[b.inertia_x, b.inertia_y, b.inertia_z, 0.0, 0.0, 0.0], nodeNumber=n_b))
+
+        fb = p.flywheel_bearings
+        for s in (1.0, -1.0):  # housing (gimbal, frame g) -> shaft point on the flywheel axis
+            pos = [0.0, 0.0, s * fb.half_span]
+            self.spring(b_g, pos, None, b_f, pos, None,
+                        [fb.radial_stiffness, fb.radial_stiffness, fb.axial_stiffness, 0.0, 0.0, 0.0])
+        gb = p.gimbal_bearings
+        for s in (1.0, -1.0):  # bracket (frame 0) -> gimbal trunnion on y0
+            pos0 = np.array([0.0, s * gb.half_span, 0.0])
+            self.spring(b_b, pos0, None, b_g, rg.T @ pos0, rg.T,
+                        [gb.radial_stiffness, gb.axial_stiffness, gb.radial_stiffness, 0.0, 0.0, 0.0])
+        self.spring(b_b, [0.0, 0.0, 0.0], None, b_g, [0.0, 0.0, 0.0], rg.T,
+                    [0.0, 0.0, 0.0, 0.0, p.servo.stiffness, 0.0])
+        self.sensor_node("spin", n_f, "AngularVelocityLocal")
+        return b_f, b_g, b_b
+
+    def joint(self, base_marker: int, bracket: int) -> None:
+        """Rigid joint bracket base c2 -> base marker (marker 0 = base side)."""
+        m_c2 = self.marker(bracket, [0.0, 0.0, -self.p.com_height])
+        j = self.mbs.AddObject(self.items.ObjectJointGeneric(markerNumbers=[base_marker, m_c2]))
+        self.sensor_object("force", j, "ForceLocal")
+        self.sensor_object("torque", j, "TorqueLocal")
+
+    def plate(self, se: PlateSuperelement) -> int:
+        """Superelement; returns the rigid marker of mount 0."""
+        it = self.items
+        origin = se.reference_points[0]
+        nodes = [self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=list(r - origin) + [0.0, 0.0, 0.0]))
+                 for r in se.reference_points]
+        nq = se.n_modes
+        n_q = self.mbs.AddNode(it.NodeGenericODE2(
+            referenceCoordinates=[0.0] * nq, initialCoordinates=[0.0] * nq,
+            initialCoordinates_t=[0.0] * nq, numberOfODE2Coordinates=nq))
+        self.mbs.AddObject(it.ObjectGenericODE2(
+            nodeNumbers=nodes + [n_q], massMatrix=se.M, stiffnessMatrix=se.K, dampingMatrix=se.C))
+        for n in nodes + [n_q]:
+            for kind in ("Coordinates", "Coordinates_t", "Coordinates_tt"):
+                self.sensor_node(kind, n, kind)
+        return self.mbs.AddMarker(it.MarkerNodeRigid(nodeNumber=nodes[0]))
+
+    def ground_marker(self) -> int:
+        ground = self.mbs.AddObject(self.items.ObjectGround())
+        return self.marker(ground, [0.0, 0.0, 0.0])
+
+
+def _stored(mbs, ids: list[int]) -> tuple[NDArray, NDArray]:
+    """Sample times [N] and the stored values of several sensors side by side [N, sum(k)]."""
+    data = [np.asarray(mbs.GetSensorStoredData(s)) for s in ids]
+    return data[0][:, 0], np.hstack([d[:, 1:] for d in data])
+
+
+def simulate(
+    params: CMGParams, theta_rad: float, plate: PlateSuperelement | None, settings: IntegrationSettings
+) -> TimeHistory:
+    """Build and integrate one model: on the plate superelement, or on a rigid base (plate=None)."""
+    b = _Builder(params, theta_rad)
+    _, _, bracket = b.bodies()
+    b.joint(b.ground_marker() if plate is None else b.plate(plate), bracket)
+    b.mbs.Assemble()
+
+    exu = b.exu
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = settings.n_steps
+    ti.endTime = settings.duration_s
+    ti.verboseMode = 0
+    ti.generalizedAlpha.spectralRadius = settings.spectral_radius
+    ss.solution.sensors.writePeriod = 1.0 / settings.sample_rate_hz
+    ss.solution.file.write = False
+    ss.linearSolverType = exu.LinearSolverType.EXUdense
+    t0 = time.perf_counter()
+    b.mbs.SolveDynamic(ss)
+    wall = time.perf_counter() - t0
+
+    t, force = _stored(b.mbs, b.sensors["force"])
+    _, torque = _stored(b.mbs, b.sensors["torque"])
+    load = np.hstack([force, torque * JOINT_TORQUE_SIGNS])
+    _, spin = _stored(b.mbs, b.sensors["spin"])
+    accel = plate_load = None
+    if plate is not None:
+        x = {k: _stored(b.mbs, b.sensors[k])[1] for k in ("Coordinates", "Coordinates_t", "Coordinates_tt")}
+        accel = x["Coordinates_tt"][:, :6]
+        plate_load = (x["Coordinates_tt"] @ plate.M[:6].T + x["Coordinates_t"] @ plate.C[:6].T
+                      + x["Coordinates"] @ plate.K[:6].T)
+    return TimeHistory(t, load, accel, plate_load, spin[:, 2], wall, settings.n_steps)

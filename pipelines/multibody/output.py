@@ -1,0 +1,153 @@
+"""``validation.h5`` (schema ``cmgplate.validation`` v1), the CSV table and the printed summary.
+
+validation.h5 layout (plate axes; complex amplitudes at the spin frequency,
+``x(t) = Re{X e^{i W t}}``; loads by the CMG on the plate/base at the mount
+reference point; ``[T, 6]`` arrays over gimbal angle x component):
+
+- ``gimbal_angle_deg [T]``; attributes: schema, settings, CMG parameters (TOML),
+  plate and results file identities, Exudyn version, wall times;
+- for each quantity ``flexible/reaction_load``, ``flexible/mount_accel``,
+  ``rigid/reaction_load``: datasets ``multibody``, ``dsm`` (complex),
+  ``complex_error``, ``amplitude_error``, ``group_error`` (relative, see
+  :mod:`.compare`), ``significant`` (bool);
+- ``diagnostics/*`` [T]: per-angle checks (spin-rate deviation, joint vs
+  superelement plate load, integration wall times).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fem.atomic import atomic_h5, atomic_write
+
+from . import ACCEL_LABELS, ACCEL_UNITS, LOAD_LABELS, LOAD_UNITS
+from .compare import ACCEPTANCE, Comparison
+
+__all__ = ["ValidationResults", "QUANTITIES", "write_validation_h5", "write_csv", "summary_text"]
+
+SCHEMA = "cmgplate.validation"
+SCHEMA_VERSION = 1
+
+# quantity key -> (component labels, units, description)
+QUANTITIES: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
+    "flexible/reaction_load": (LOAD_LABELS, LOAD_UNITS, "load by the CMG on the flexible plate"),
+    "flexible/mount_accel": (ACCEL_LABELS, ACCEL_UNITS, "mount acceleration on the flexible plate"),
+    "rigid/reaction_load": (LOAD_LABELS, LOAD_UNITS, "load by the CMG on the rigid base (blocked load)"),
+}
+
+
+@dataclass
+class ValidationResults:
+    """Everything the validation reports. comparisons: keys of QUANTITIES;
+    diagnostics: name -> [T] array; attrs: provenance (str or float)."""
+
+    gimbal_angle_deg: NDArray[np.float64]
+    spin_speed_rpm: float
+    comparisons: dict[str, Comparison]
+    diagnostics: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    attrs: dict[str, str | float] = field(default_factory=dict)
+
+    def passed(self) -> bool:
+        return all(c.passed() for c in self.comparisons.values())
+
+
+def write_validation_h5(path: str | Path, res: ValidationResults) -> Path:
+    """Atomic write of validation.h5."""
+
+    def fill(f) -> None:
+        f.attrs["schema"] = SCHEMA
+        f.attrs["schema_version"] = SCHEMA_VERSION
+        f.attrs["spin_speed_rpm"] = res.spin_speed_rpm
+        f.attrs["acceptance_relative_error"] = ACCEPTANCE
+        f.attrs["harmonic_convention"] = "x(t) = Re{X exp(i W t)}, t = 0 when the flywheel frame = gimbal frame"
+        f.attrs["frames"] = "plate axes; loads by the CMG on the plate/base, moments about the mount reference point"
+        for k, v in res.attrs.items():
+            f.attrs[k] = v
+        th = f.create_dataset("gimbal_angle_deg", data=res.gimbal_angle_deg)
+        th.attrs["units"] = "deg"
+        th.make_scale("gimbal_angle_deg")
+        for key, comp in res.comparisons.items():
+            labels, units, desc = QUANTITIES[key]
+            g = f.create_group(key)
+            g.attrs["description"] = desc
+            g.attrs["components"] = list(labels)
+            g.attrs["units"] = list(units)
+            for name in ("multibody", "dsm", "complex_error", "amplitude_error", "group_error", "significant"):
+                ds = g.create_dataset(name, data=getattr(comp, name))
+                ds.dims[0].attach_scale(th)
+        d = f.create_group("diagnostics")
+        for name, arr in res.diagnostics.items():
+            ds = d.create_dataset(name, data=np.asarray(arr))
+            if ds.ndim and ds.shape[0] == th.shape[0]:
+                ds.dims[0].attach_scale(th)
+
+    return atomic_h5(path, fill)
+
+
+def csv_rows(res: ValidationResults) -> list[list[str]]:
+    """Header + one row per (case, angle, component)."""
+    rows = [["case", "gimbal_angle_deg", "component", "unit", "multibody_amplitude", "dsm_amplitude",
+             "multibody_phase_deg", "dsm_phase_deg", "amplitude_error", "complex_error", "significant"]]
+    for key, comp in res.comparisons.items():
+        labels, units, _ = QUANTITIES[key]
+        for i, th in enumerate(res.gimbal_angle_deg):
+            for j, lab in enumerate(labels):
+                mb, ref = comp.multibody[i, j], comp.dsm[i, j]
+                rows.append([key, f"{th:g}", lab, units[j], f"{abs(mb):.9e}", f"{abs(ref):.9e}",
+                             f"{np.degrees(np.angle(mb)):.5f}", f"{np.degrees(np.angle(ref)):.5f}",
+                             f"{comp.amplitude_error[i, j]:.6e}", f"{comp.complex_error[i, j]:.6e}",
+                             str(bool(comp.significant[i, j]))])
+    return rows
+
+
+def write_csv(path: str | Path, res: ValidationResults) -> Path:
+    """Atomic write of the per angle/component table."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            csv.writer(fh).writerows(csv_rows(res))
+
+    return atomic_write(path, write)
+
+
+def _pct(x: float) -> str:
+    if not np.isfinite(x):
+        return "   n/a"
+    return f"{100 * x:6.3f}" if x < 10 else "  >999"
+
+
+def summary_text(res: ValidationResults) -> str:
+    """Table 6 style: mount accelerations per angle (DSM, multibody, error %), then max errors."""
+    lines = []
+    acc = res.comparisons.get("flexible/mount_accel")
+    if acc is not None:
+        for half, title in ((slice(0, 3), "translational"), (slice(3, 6), "angular")):
+            labs = ACCEL_LABELS[half]
+            unit = ACCEL_UNITS[half][0]
+            lines.append(f"Table 6: mount {title} acceleration amplitude at {res.spin_speed_rpm / 60:g} Hz [{unit}], "
+                         "DSM | multibody | error % (complex; * = below 1 % of the largest, not assessed)")
+            lines.append("theta  " + "".join(f"{lab:>36s}" for lab in labs))
+            for i, th in enumerate(res.gimbal_angle_deg):
+                cells = []
+                for j in range(half.start, half.stop):
+                    mark = " " if acc.significant[i, j] else "*"
+                    cells.append(f"{abs(acc.dsm[i, j]):11.4e} {abs(acc.multibody[i, j]):11.4e} "
+                                 f"{_pct(acc.complex_error[i, j])}{mark}")
+                lines.append(f"{th:5g}  " + "".join(f"{c:>36s}" for c in cells))
+            lines.append("")
+    lines.append("max relative error over the gimbal angles (significant components), % complex / % amplitude:")
+    for key, comp in res.comparisons.items():
+        labels = QUANTITIES[key][0]
+        sig_amp = np.where(comp.significant, np.abs(comp.amplitude_error), -np.inf).max(axis=0)
+        cells = [f"{lab} {_pct(e)} / {_pct(a if np.isfinite(a) else np.nan)}"
+                 for lab, e, a in zip(labels, comp.max_error(), sig_amp)]
+        i, j, e = comp.worst()
+        lines.append(f"  {key:<24s} " + "  ".join(cells))
+        lines.append(f"  {'':<24s} worst: {labels[j]} at {res.gimbal_angle_deg[i]:g} deg, {100 * e:.3f} %  "
+                     f"-> {'PASS' if comp.passed() else 'FAIL'} (< {100 * ACCEPTANCE:g} %)")
+    return "\n".join(lines)

@@ -1,0 +1,64 @@
+"""Independent frequency-domain reference at the spin frequency.
+
+Not the coupling engine: the linearized CMG assembled from point springs
+(``cmg.assembled_matrices``, 18 DOF, free-free, frame 0) plus the plate's
+mount impedance ``Z = H^-1`` (``H`` = the DSM plate receptance of mount 0,
+modal + residual, or the superelement's) at the bracket base c2, solved
+directly: ``(K + i W (C + G) - W^2 M + S^T Z S) u = f``, ``u_c2 = S u`` with
+``S = P(r_c2)`` on the bracket block. Load on the plate ``Z u_c2``, mount
+acceleration ``-W^2 u_c2``. Rigid base: ``cmg.blocked_loads``.
+Used by the CI test and as a cross-check of ``results.h5``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import cmg
+
+__all__ = ["HarmonicReference", "frequency_domain_reference"]
+
+
+@dataclass(frozen=True)
+class HarmonicReference:
+    """Complex amplitudes at W, [T, 6] each (plate axes, about the mount reference point)."""
+
+    gimbal_angle_deg: NDArray[np.float64]
+    flexible_load: NDArray[np.complex128]
+    flexible_accel: NDArray[np.complex128]
+    rigid_load: NDArray[np.complex128]
+
+
+def frequency_domain_reference(
+    params: cmg.CMGParams, theta_rad: ArrayLike, mount_receptance: NDArray[np.complex128]
+) -> HarmonicReference:
+    """Reference at W = params.spin_rad_s for gimbal angles theta [T] rad.
+
+    mount_receptance: [6, 6] complex plate receptance of the CMG mount at W
+    (e.g. ``plate.receptance([W / 2 pi])[0, :6, :6]``).
+    """
+    w = params.spin_rad_s
+    if not w > 0.0:
+        raise ValueError("the reference needs speed_rpm > 0")
+    h = np.asarray(mount_receptance, dtype=complex)
+    if h.shape != (6, 6):
+        raise ValueError(f"mount_receptance must be [6, 6], got {h.shape}")
+    z = np.linalg.inv(h)
+    th = np.atleast_1d(np.asarray(theta_rad, dtype=float))
+    s = np.zeros((6, 18))
+    s[:, 12:] = cmg.point_transfer(cmg.bracket_c2_offset(params))
+    f_g = cmg.imbalance_load(params, w)
+    loads, accels = [], []
+    for t in th:
+        m, c, g, k, _ = cmg.assembled_matrices(params, w, t, base="free", frame="0")
+        f = np.zeros(18, dtype=complex)
+        f[:6] = cmg.gimbal_rotation(t) @ f_g
+        u = np.linalg.solve(k + 1j * w * (c + g) - w * w * m + s.T @ z @ s, f)
+        u_c2 = s @ u
+        loads.append(z @ u_c2)
+        accels.append(-w * w * u_c2)
+    rigid = np.asarray(cmg.blocked_loads(params, th, w)).reshape(th.size, 6)
+    return HarmonicReference(np.rad2deg(th), np.array(loads), np.array(accels), rigid)
