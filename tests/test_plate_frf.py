@@ -61,3 +61,27 @@ def test_damping_validation():
         Damping("rayleigh", 0.01)
     with pytest.raises(ValueError, match=r"\[0, 1\)"):
         Damping("modal_ratio", -0.1)
+
+
+def test_two_mounts_cross_terms_square_and_circle():
+    """Two footprints (square + circle): the 12x12 FRF holds the cross terms, is reciprocal and
+    matches the direct solve; the circle footprint's nodes all lie within its radius."""
+    cfg = PlateConfig.load(overrides=[
+        "mesh.element_size=0.1", "mesh.edge_size=0.02", "frequency.step_hz=50.0",
+        'mounts=[{name="a", shape="square", size=0.1, center=[0.3, 0.25]},'
+        ' {name="b", shape="circle", size=0.12, center=[0.7, 0.25]}]',
+    ])
+    res = build(cfg)
+    m = res.model
+    assert res.labels[:6] == [f"a+{d}" for d in ("UX", "UY", "UZ", "RX", "RY", "RZ")]
+    assert res.labels[6:] == [f"b+{d}" for d in ("UX", "UY", "UZ", "RX", "RY", "RZ")]
+    assert res.H.shape[1:] == (12, 12)
+    cross = res.H[:, :6, 6:]
+    assert np.abs(cross).max() > 1e-3 * np.abs(res.H).max()
+    np.testing.assert_allclose(res.H, res.H.transpose(0, 2, 1), rtol=0, atol=1e-12 * np.abs(res.H).max())
+    w = 2 * np.pi * np.array([0.0, 150.0, 300.0])
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes.omega, res.modes.shapes)
+    Hm = modal_frf(w, res.modes.omega, res.modes.shapes[m.mount_dofs], res.damping, res.residual, res.residual2)
+    assert np.abs(Hm - Hd).max() / np.abs(Hd).max() < 1e-4
+    xy = m.basis.doflocs[:, m.reduction.mount_nodes[1]]
+    assert np.hypot(xy[0] - 0.7, xy[1] - 0.25).max() <= 0.06 + 1e-9
