@@ -28,13 +28,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from cmg import CMGParams
 
-__all__ = ["UnbalancedFlywheel", "unbalanced_flywheel", "rotating_imbalance_load", "rot_z", "rot_y"]
+__all__ = ["UnbalancedFlywheel", "unbalanced_flywheel", "rotating_imbalance_load", "rot_x", "rot_y", "rot_z"]
 
 
 def rot_z(a: float) -> NDArray[np.float64]:
     """Rotation matrix about z by a [rad]."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_x(a: float) -> NDArray[np.float64]:
+    """Rotation matrix about x by a [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(a: float) -> NDArray[np.float64]:

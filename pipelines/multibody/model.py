@@ -7,20 +7,25 @@ matrices: only the parameters.
 Bodies (all rigid, full nonlinear rigid-body dynamics):
 
 - flywheel: :class:`~.imbalance.UnbalancedFlywheel` (COM offset, tilted
-  principal axes), node at its geometric centre, rotation-vector Lie-group
-  node (exact rotation update for the 100 Hz spin), attitude ``R_y(theta)`` at
-  t = 0. **Free spin**: initial angular velocity W about zf and no drive
-  torque. The bearings have no torsional stiffness about the spin axis, as in
-  the DSM, so the spin is a free coordinate; only the tiny torque of the
+  principal axes), origin at its geometric centre, attitude ``R_y(theta)`` at
+  t = 0, on a rotation-vector Lie-group node (exact rotation update for the
+  100 Hz spin). **Free spin**: initial angular velocity W about zf and no
+  drive torque. The bearings have no torsional stiffness about the spin axis,
+  as in the DSM, so the spin is a free coordinate; only the tiny torque of the
   bearing forces on the offset COM acts on it (the recorded spin rate shows it:
-  |dW/W| ~ 1e-9 at the defaults). A speed drive (motor constraint relative to the
-  gimbal, as in the paper's Adams model) would tie the flywheel's polar
+  |dW/W| ~ 1e-9 at the defaults). A speed drive (motor constraint relative to
+  the gimbal, as in the paper's Adams model) would tie the flywheel's polar
   inertia to the gimbal's zg rotation, which the DSM does not do.
-- gimbal: principal inertias about its COM in frame g, Lie-group node, attitude
-  ``R_y(theta)`` (held there by the servo spring).
+- gimbal: principal inertias about its COM in frame g, Lie-group node (its
+  attitude ``R_y(theta)`` takes any angle), held there by the servo spring.
 - bracket: principal inertias about its COM, Tait-Bryan node (its rotations
-  stay ~1e-7 rad). With a Lie-group node here the generic joint to the plate's
-  mount node returned wrong loads in exudyn 1.13.6; the Tait-Bryan node does not.
+  stay ~1e-7 rad about the identity, where Tait-Bryan angles are regular).
+
+Lie-group nodes carry their body frame turned by ``NODE_FRAME_OFFSET``: the
+rotation-vector formulas lose precision when the rotation vector is near zero
+and the motion is a ~1e-7 rad vibration (exudyn 1.13.6; without the offset a
+Lie-group bracket gives mount accelerations off by up to 60 %, and at
+theta = 0 the gimbal and flywheel drove a spurious 1 kHz oscillation).
 
 COMs of all three at ``[0, 0, l]`` (coincide at every theta: the gimbal turns
 about its COM). Connections, each damping ``c = beta k``:
@@ -57,7 +62,7 @@ from numpy.typing import NDArray
 
 from cmg import CMGParams
 
-from .imbalance import rot_y, unbalanced_flywheel
+from .imbalance import rot_x, rot_y, unbalanced_flywheel
 from .plate_body import PlateSuperelement
 
 __all__ = [
@@ -74,6 +79,11 @@ __all__ = [
 # on marker 0's body (ForceLocal is the force on marker 0's body as it is).
 # tests/test_validate_model.py pins this on a static case.
 JOINT_TORQUE_SIGNS = np.array([1.0, -1.0, -1.0])
+
+# Lie-group nodes carry their body frame turned by this constant rotation
+# (R_x(90 deg)), so their rotation vectors never come near zero (see the module
+# docstring): R_y(theta) R_z(psi) R_x(90 deg) is never the identity.
+NODE_FRAME_OFFSET = rot_x(0.5 * np.pi)
 
 
 def _exudyn():
@@ -175,6 +185,8 @@ class _Builder:
         self.p = params
         self.theta = float(theta_rad)
         self.sensors: dict[str, list[int]] = {}
+        self.offset: dict[int, NDArray] = {}  # body -> rotation from body frame to node frame
+        self.nodes: dict[int, int] = {}
 
     def sensor_node(self, name: str, node: int, kind: str) -> None:
         ov = getattr(self.exu.OutputVariableType, kind)
@@ -189,8 +201,10 @@ class _Builder:
         self.sensors.setdefault(name, []).append(s)
 
     def marker(self, body: int, position, rotation=None) -> int:
-        r = np.eye(3) if rotation is None else np.asarray(rotation)
-        ht = self.exu.HT(rotation=r, translation=list(np.asarray(position, dtype=float)))
+        """Rigid marker at ``position`` [m] with axes ``rotation`` (3x3), both in the body frame."""
+        q = self.offset.get(body, np.eye(3))  # body frame -> node frame
+        r = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+        ht = self.exu.HT(rotation=q.T @ r, translation=list(q.T @ np.asarray(position, dtype=float)))
         return self.mbs.AddMarker(self.items.MarkerBodyRigid(bodyNumber=body, localHT=ht))
 
     def spring(self, body0: int, pos0, rot0, body1: int, pos1, rot1, k6) -> int:
@@ -200,24 +214,33 @@ class _Builder:
             markerNumbers=[self.marker(body0, pos0, rot0), self.marker(body1, pos1, rot1)],
             stiffness=k, damping=self.p.damping_beta * k))
 
+    def lie_group_body(self, mass: float, inertia: NDArray, com: NDArray, attitude: NDArray,
+                       omega_body: NDArray) -> int:
+        """Rigid body on a rotation-vector Lie-group node at [0, 0, l]. inertia [3, 3] about
+        the body origin, com [3], omega_body [3] rad/s: body-frame quantities; attitude: body
+        frame -> plate axes. The node frame is the body frame turned by NODE_FRAME_OFFSET."""
+        it, q = self.items, NODE_FRAME_OFFSET
+        node = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(
+            referenceCoordinates=[0.0, 0.0, self.p.com_height] + _rotvec(attitude @ q),
+            initialVelocities=[0.0, 0.0, 0.0] + list(q.T @ omega_body)))  # local angular velocity
+        body = self.mbs.AddObject(it.ObjectRigidBody(
+            mass=mass, inertia=_inertia6(q.T @ inertia @ q), centerOfMass=list(q.T @ com), nodeNumber=node))
+        self.offset[body] = q
+        self.nodes[body] = node
+        return body
+
     def bodies(self) -> tuple[int, int, int]:
         """Flywheel, gimbal and bracket bodies with their bearing and servo connections."""
         it, p = self.items, self.p
-        l = p.com_height
-        com = [0.0, 0.0, l]
         rg = rot_y(self.theta)
         fly = unbalanced_flywheel(p)
-        n_f = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(
-            referenceCoordinates=com + _rotvec(rg),
-            initialVelocities=[0.0, 0.0, 0.0, 0.0, 0.0, p.spin_rad_s]))  # local angular velocity
-        b_f = self.mbs.AddObject(it.ObjectRigidBody(
-            mass=fly.mass, inertia=_inertia6(fly.inertia_reference), centerOfMass=list(fly.com_offset), nodeNumber=n_f))
+        b_f = self.lie_group_body(fly.mass, fly.inertia_reference, fly.com_offset, rg,
+                                  np.array([0.0, 0.0, p.spin_rad_s]))
         g = p.gimbal
-        n_g = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(referenceCoordinates=com + _rotvec(rg)))
-        b_g = self.mbs.AddObject(it.ObjectRigidBody(
-            mass=g.mass, inertia=[g.inertia_x, g.inertia_y, g.inertia_z, 0.0, 0.0, 0.0], nodeNumber=n_g))
+        b_g = self.lie_group_body(g.mass, np.diag([g.inertia_x, g.inertia_y, g.inertia_z]), np.zeros(3), rg,
+                                  np.zeros(3))
         b = p.bracket
-        n_b = self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=com + [0.0, 0.0, 0.0]))
+        n_b = self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=[0.0, 0.0, p.com_height, 0.0, 0.0, 0.0]))
         b_b = self.mbs.AddObject(it.ObjectRigidBody(
             mass=b.mass, inertia=[b.inertia_x, b.inertia_y, b.inertia_z, 0.0, 0.0, 0.0], nodeNumber=n_b))
 
@@ -233,7 +256,7 @@ class _Builder:
                         [gb.radial_stiffness, gb.axial_stiffness, gb.radial_stiffness, 0.0, 0.0, 0.0])
         self.spring(b_b, [0.0, 0.0, 0.0], None, b_g, [0.0, 0.0, 0.0], rg.T,
                     [0.0, 0.0, 0.0, 0.0, p.servo.stiffness, 0.0])
-        self.sensor_node("spin", n_f, "AngularVelocityLocal")
+        self.sensor_node("spin", self.nodes[b_f], "AngularVelocityLocal")
         return b_f, b_g, b_b
 
     def joint(self, base_marker: int, bracket: int) -> None:
@@ -289,7 +312,7 @@ def simulate(
     ti.generalizedAlpha.spectralRadius = settings.spectral_radius
     ss.solution.sensors.writePeriod = 1.0 / settings.sample_rate_hz
     ss.solution.file.write = False
-    ss.linearSolverType = exu.LinearSolverType.EXUdense
+    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
     t0 = time.perf_counter()
     b.mbs.SolveDynamic(ss)
     wall = time.perf_counter() - t0
@@ -298,6 +321,7 @@ def simulate(
     _, torque = _stored(b.mbs, b.sensors["torque"])
     load = np.hstack([force, torque * JOINT_TORQUE_SIGNS])
     _, spin = _stored(b.mbs, b.sensors["spin"])
+    spin = spin @ NODE_FRAME_OFFSET.T  # node-frame -> flywheel-frame components
     accel = plate_load = None
     if plate is not None:
         x = {k: _stored(b.mbs, b.sensors[k])[1] for k in ("Coordinates", "Coordinates_t", "Coordinates_tt")}
