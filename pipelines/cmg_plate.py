@@ -181,3 +181,54 @@ def harmonic_response(params: cmg.CMGParams, theta_rad: np.ndarray, spin_rad_s: 
     accel_f = -w2[:, None] * disp_f
     accel_t = -w2[:, None] * np.einsum("sij,tsj->tsi", plate_receptance, load_r)
     return Harmonic(f, load_f, load_r, accel_f, accel_t)
+
+
+@dataclass
+class CoupledModes:
+    """Natural frequencies (Hz) and damping ratios of the CMG on the plate, [T, N] (NaN padded)."""
+
+    natural_frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+
+
+def coupled_modes(params: cmg.CMGParams, theta_rad: np.ndarray, plate, f_max_hz: float,
+                  spin_rad_s: float | None = None) -> CoupledModes:
+    """Complex modes of the 18-DOF CMG bolted to the plate's Craig-Bampton model, per gimbal angle.
+
+    ``plate`` is a ``fem.plate_file.PlateData`` (its first mount carries the CMG;
+    other mounts stay free). The CB plate model is exact for the undamped
+    plate; its damping is the modal ratio on the fixed-interface modes, an
+    approximation of the free-interface modal damping used by the FBS, so the
+    frequencies are those of the FBS model and the damping ratios are close.
+    Modes up to ``f_max_hz`` are returned.
+    """
+    Kbb, Mbb, Mbq, wq = plate.cb_K_bb, plate.cb_M_bb, plate.cb_M_bq, plate.cb_omega_q
+    nb, nq = Mbq.shape
+    zeta = plate.damping.value if plate.damping.model == "modal_ratio" else 0.5 * plate.damping.value
+    Mp = np.block([[Mbb, Mbq], [Mbq.T, np.eye(nq)]])
+    Kp = np.block([[Kbb, np.zeros((nb, nq))], [np.zeros((nq, nb)), np.diag(wq**2)]])
+    Cp = np.zeros_like(Kp)
+    Cp[nb:, nb:] = np.diag(2 * zeta * wq)
+    n = 18 + (nb - 6) + nq
+    L = np.zeros((nb + nq, n))  # plate coordinates [u_b, q] from z = [cmg 18, other mounts, q]
+    L[:6, 12:18] = cmg.point_transfer(cmg.bracket_c2_offset(params))  # u_mount = P u_c1
+    L[6:, 18:] = np.eye(nb - 6 + nq)
+    stacks = []
+    for t in np.atleast_1d(theta_rad):
+        mats = cmg.assembled_matrices(params, spin_rad_s, float(t), base="free", frame="0")[:4]
+        full = []
+        for a, p in zip(mats, (Mp, Cp, None, Kp)):
+            z = np.zeros((n, n))
+            z[:18, :18] = a
+            if p is not None:
+                z += L.T @ p @ L
+            full.append(z)
+        stacks.append(full)
+    M, C, G, K = (np.array([s[i] for s in stacks]) for i in range(4))
+    modes = cmg.complex_modes(M, C, G, K)
+    fn = modes.natural_frequency_hz
+    keep = int(np.nanmax(np.sum(fn <= f_max_hz, axis=1))) if fn.size else 0
+    fn, zr = fn[:, :keep].copy(), modes.damping_ratio[:, :keep].copy()
+    zr[~(fn <= f_max_hz)] = np.nan
+    fn[~(fn <= f_max_hz)] = np.nan
+    return CoupledModes(fn, zr)

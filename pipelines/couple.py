@@ -24,7 +24,7 @@ from fem.config import PlateConfig, parse_value
 from fem.plate_file import PlateFileError, read_plate, software_version
 
 from . import couple_report as report
-from .cmg_plate import ACCEL_LABELS, LOAD_LABELS, drop_zero, harmonic_response, transfers
+from .cmg_plate import ACCEL_LABELS, LOAD_LABELS, coupled_modes, drop_zero, harmonic_response, transfers
 from .results_file import CoupleResults, write_results
 
 DEFAULT_PLATE = Path("out/plate.h5")
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> tuple[CoupleResults, dict[str, float], dict
     H = plate.H[keep][:, :6, :6]
     t["read"] = time.perf_counter() - t0
 
-    steps = ["transfer functions", "fundamental", "speed sweep"]
+    steps = ["transfer functions", "fundamental", "speed sweep", "coupled modes"]
     bar = tqdm(total=len(steps), desc="couple", disable=args.quiet, unit="step")
     t0 = time.perf_counter()
     bar.set_postfix_str(steps[0])
@@ -151,8 +151,14 @@ def run(args: argparse.Namespace) -> tuple[CoupleResults, dict[str, float], dict
     spins = rpm * 2 * np.pi / 60
     sweep = harmonic_response(params, theta, spins, plate.receptance(rpm / 60)[:, :6, :6])
     bar.update()
-    bar.close()
     t["speed_sweep"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    bar.set_postfix_str(steps[3])
+    modes = coupled_modes(params, theta, plate, f_max_hz=float(freq[-1]))
+    bar.update()
+    bar.close()
+    t["coupled_modes"] = time.perf_counter() - t0
 
     flex_load = fund.flexible_load[:, 0]
     rigid_load = fund.rigid_load[:, 0]
@@ -171,6 +177,8 @@ def run(args: argparse.Namespace) -> tuple[CoupleResults, dict[str, float], dict
         "speed_sweep/flexible_load": sweep.flexible_load,
         "speed_sweep/rigid_load": sweep.rigid_load,
         "speed_sweep/flexible_accel": sweep.flexible_accel,
+        "flexible/natural_frequency_hz": modes.natural_frequency_hz,
+        "flexible/damping_ratio": modes.damping_ratio,
     }
     attrs = {
         "cmg_parameters_toml": params.to_toml_str(),
@@ -246,6 +254,10 @@ def main(argv: list[str] | None = None) -> int:
                                                   f"mean over {len(res.gimbal_angle_deg)} gimbal angles"))
     print()
     print(report.format_table(tables["traditional"], "Traditional method (rigid-base loads on the bare plate FRF) vs coupled"))
+    fn, zr = res.datasets["flexible/natural_frequency_hz"], res.datasets["flexible/damping_ratio"]
+    k = int(np.argmin(np.abs(((res.gimbal_angle_deg - args.plot_angle) + 180) % 360 - 180)))
+    print(f"\ncoupled CMG-plate modes at {res.spin_speed_rpm:g} rpm, gimbal angle {res.gimbal_angle_deg[k]:g} deg: "
+          + ", ".join(f"{f:.2f} Hz (zeta {z:.1e})" for f, z in zip(fn[k], zr[k]) if np.isfinite(f)))
     p = res.datasets["flexible/power_into_plate"]
     print(f"\npower into the plate at the fundamental: {p.min():.3e} .. {p.max():.3e} W (all >= 0)")
     print(f"{len(res.gimbal_angle_deg)} angles x {len(res.frequency_hz)} frequencies (0 Hz skipped), "

@@ -41,6 +41,9 @@ DESCRIPTIONS = {
     "speed_sweep/rigid_load": ("N, N m", "rigid-base load at the 1x order [T, S, 6]"),
     "speed_sweep/flexible_accel": ("m/s^2, rad/s^2", "mount acceleration at the 1x order [T, S, 6]"),
     "flexible/power_into_plate": ("W", "time-averaged power fed into the plate at the spin frequency [T]"),
+    "flexible/natural_frequency_hz": ("Hz", "natural frequencies of the CMG on the plate (Craig-Bampton plate), up to the top "
+                                      "of the grid [T, N], NaN padded"),
+    "flexible/damping_ratio": ("", "damping ratios of those modes [T, N] (plate damping approximated on the CB modes)"),
 }
 
 
@@ -90,7 +93,7 @@ def write_results(path: str | Path, res: CoupleResults) -> Path:
                 ds.dims[1].attach_scale(fq)
                 ds.attrs["outputs"] = LOADS if "load" in name else ACCELS
                 ds.attrs["inputs"] = INPUTS
-            elif ds.ndim >= 2 and ds.shape[-1] == 6:
+            elif ds.ndim >= 2 and ds.shape[-1] == 6 and "natural" not in name and "damping" not in name:
                 ds.attrs["components"] = ACCELS if "accel" in name else LOADS
         if rpm is not None:
             sc = data["speed_sweep/rpm"]

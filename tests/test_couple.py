@@ -217,3 +217,27 @@ def test_bad_input(plate_file, tmp_path, capsys, args, match):
     assert rc == 2
     assert match in capsys.readouterr().err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_coupled_modes_are_the_peaks_of_the_fbs_transfer(plate):
+    """Undamped CMG + plate: the Craig-Bampton eigenvalue model and the FBS (modal plate receptance)
+    are independent routes; each natural frequency is where the FBS transfer peaks."""
+    from dataclasses import replace
+
+    from fem.frf import Damping
+    from pipelines.cmg_plate import coupled_modes
+
+    p = cmg.CMGParams.default().with_overrides({"damping_beta": 0.0})
+    undamped = replace(plate, damping=Damping("modal_ratio", 0.0))
+    th = np.deg2rad([0.0, 60.0])
+    modes = coupled_modes(p, th, undamped, f_max_hz=250.0)
+    fn = modes.natural_frequency_hz
+    print("coupled natural frequencies [Hz]:", fn.round(3))
+    assert np.all(np.nan_to_num(modes.damping_ratio) < 1e-9)
+    for t in range(len(th)):
+        for f0 in fn[t][np.isfinite(fn[t])]:
+            f = f0 * (1 + np.linspace(-3e-3, 3e-3, 601))
+            tr = transfers(p, th[t:t + 1], f, undamped.receptance(f))
+            mag = np.abs(tr.flexible_load[0]).max(axis=(1, 2))
+            assert abs(f[np.argmax(mag)] / f0 - 1) < 2e-5, (t, f0)
+            assert mag.max() > 100 * min(mag[0], mag[-1])
