@@ -192,7 +192,7 @@ def run(args: argparse.Namespace) -> tuple[ValidationResults, dict[str, float]]:
     own = {"flexible/reaction_load": ref.flexible_load, "flexible/mount_accel": ref.flexible_accel,
            "rigid/reaction_load": ref.rigid_load}
     diagnostics = {
-        f"results_vs_direct_solve/{k.replace('/', '_')}": np.abs(dsm[k] - own[k]).max(1) / np.abs(own[k]).max(1)
+        f"results_vs_direct_solve_{k.replace('/', '_')}": np.abs(dsm[k] - own[k]).max(1) / np.abs(own[k]).max(1)
         for k in dsm
     }
     attrs = {

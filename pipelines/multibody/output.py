@@ -10,8 +10,12 @@ reference point; ``[T, 6]`` arrays over gimbal angle x component):
   ``rigid/reaction_load``: datasets ``multibody``, ``dsm`` (complex),
   ``complex_error``, ``amplitude_error``, ``group_error`` (relative, see
   :mod:`.compare`), ``significant`` (bool);
-- ``diagnostics/*`` [T]: per-angle checks (spin-rate deviation, joint vs
-  superelement plate load, integration wall times).
+- ``diagnostics/*`` [T]: per-angle checks, each a relative size unless noted:
+  ``spin_rate_deviation`` (max |spin - W| / W over the record),
+  ``joint_vs_superelement_load`` (joint reaction vs the superelement's own
+  equations), ``results_vs_direct_solve_<case>_<quantity>`` (results.h5 vs
+  :mod:`.reference`), ``wall_s_flexible``, ``wall_s_rigid`` (integration wall
+  time per run [s]).
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ def plot_versus_angle(path: str | Path, res: ValidationResults, keys: list[str],
             ax.plot(th, np.abs(comp.multibody[:, j]), "o", mfc="none", color=color, label=f"multibody, {case}")
             worst = np.where(comp.significant[:, j], comp.complex_error[:, j], np.nan)
             if np.any(np.isfinite(worst)):
-                ax.text(0.02, 0.95 - 0.08 * keys.index(key), f"max err {100 * np.nanmax(worst):.2f} % ({case})",
+                ax.text(0.02, 0.95 - 0.08 * keys.index(key), f"max err {100 * np.nanmax(worst):.3f} % ({case})",
                         transform=ax.transAxes, fontsize=7, va="top", color=color)
         ax.set_title(labels[j])
         ax.set_ylabel(f"amplitude [{units[j]}]")
@@ -40,9 +40,10 @@ def plot_versus_angle(path: str | Path, res: ValidationResults, keys: list[str],
         ax.grid(alpha=0.3)
         if j >= 3:
             ax.set_xlabel("gimbal angle [deg]")
-    axes.flat[0].legend(fontsize=7, loc="lower right")
+    handles, names = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
 
     def write(tmp: str) -> None:
         fig.savefig(tmp, dpi=120, format="png")
