@@ -29,6 +29,7 @@ from fem.plate_file import PlateFileError, read_plate
 
 from .couple import file_sha256, load_params, parse_angles
 from .multibody.compare import compare
+from .multibody.fft import select_record
 from .multibody.model import IntegrationSettings, exudyn_version
 from .multibody.output import ValidationResults, summary_text, write_csv, write_validation_h5
 from .multibody.plate_body import PlateSuperelement, plate_superelement
@@ -173,6 +174,8 @@ def run(args: argparse.Namespace) -> tuple[ValidationResults, dict[str, float]]:
     params = load_params(args)
     if not params.spin_rad_s > 0:
         raise ValueError("speed_rpm must be > 0: the validation looks at the spin frequency")
+    n_samples = int(round(settings.n_steps * settings.step_s * settings.sample_rate_hz))
+    select_record(np.arange(n_samples + 1) / settings.sample_rate_hz, params.spin_rad_s, settings.settle_s)
     res = read_results(args.results)
     plate = read_plate(args.plate)
     check_inputs(params, args.plate, res, args.allow_mismatch)
@@ -245,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except (PlateFileError, InputMismatch, ValueError, KeyError, TypeError, FileNotFoundError) as exc:
+    except (PlateFileError, InputMismatch, ValueError, KeyError, TypeError, FileNotFoundError, RuntimeError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {msg}", file=sys.stderr)
         return 2

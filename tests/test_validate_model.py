@@ -146,6 +146,7 @@ def test_pipeline_end_to_end(plate_file, results_file, tmp_path, capsys):
     (["--set", "nonsense=1"], "unknown CMG parameter"),
     (["--step", "0.0001"], "integer number of times"),
     (["--duration", "1", "--settle", "2"], "settle time"),
+    (["--duration", "0.5", "--settle", "0.49"], "record too short"),
 ])
 def test_bad_input(plate_file, results_file, tmp_path, capsys, extra, message):
     code = validate.main(["--plate", str(plate_file), "--results", str(results_file), "--out", str(tmp_path),

@@ -136,12 +136,11 @@ class IntegrationSettings:
                 f"the step {self.step_s:g} s must divide the sample period 1/{self.sample_rate_hz:g} s "
                 "an integer number of times"
             )
-        if abs(self.duration_s / self.step_s - round(self.duration_s / self.step_s)) > 1e-6:
-            raise ValueError(f"duration {self.duration_s:g} s is not an integer number of steps {self.step_s:g} s")
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.duration_s / self.step_s))
+        """Steps to cover duration_s (rounded up: the run ends at n_steps x step_s)."""
+        return int(np.ceil(self.duration_s / self.step_s - 1e-9))
 
 
 @dataclass
@@ -307,14 +306,20 @@ def simulate(
     ss = exu.SimulationSettings()
     ti = ss.timeIntegration
     ti.numberOfSteps = settings.n_steps
-    ti.endTime = settings.duration_s
+    ti.endTime = settings.n_steps * settings.step_s
     ti.verboseMode = 0
     ti.generalizedAlpha.spectralRadius = settings.spectral_radius
     ss.solution.sensors.writePeriod = 1.0 / settings.sample_rate_hz
     ss.solution.file.write = False
     ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
     t0 = time.perf_counter()
-    b.mbs.SolveDynamic(ss)
+    try:
+        b.mbs.SolveDynamic(ss)
+    except Exception as exc:  # exudyn.SolverError and friends
+        raise RuntimeError(
+            f"Exudyn time integration failed at gimbal angle {np.degrees(theta_rad):g} deg "
+            f"({'plate' if plate is not None else 'rigid base'}): {exc}; try a smaller --step"
+        ) from exc
     wall = time.perf_counter() - t0
 
     t, force = _stored(b.mbs, b.sensors["force"])

@@ -33,7 +33,8 @@ def plot_versus_angle(path: str | Path, res: ValidationResults, keys: list[str],
             worst = np.where(comp.significant[:, j], comp.complex_error[:, j], np.nan)
             if np.any(np.isfinite(worst)):
                 ax.text(0.02, 0.95 - 0.08 * keys.index(key), f"max err {100 * np.nanmax(worst):.3f} % ({case})",
-                        transform=ax.transAxes, fontsize=7, va="top", color=color)
+                        transform=ax.transAxes, fontsize=7, va="top", color=color,
+                        bbox={"fc": "white", "alpha": 0.8, "lw": 0})
         ax.set_title(labels[j])
         ax.set_ylabel(f"amplitude [{units[j]}]")
         ax.set_xticks(np.arange(0, 361, 60))
