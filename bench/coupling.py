@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 
 # This file is named like the package: make `import coupling` find the package
 # (repository root), not this script's own directory.
 _here = os.path.dirname(os.path.abspath(__file__))
+from _machine import machine  # noqa: E402  (before this folder leaves sys.path)
+
 sys.path = [p for p in sys.path if os.path.abspath(p or os.curdir) != _here]
 sys.path.insert(0, os.path.dirname(_here))
 
@@ -155,21 +156,6 @@ def best_time(fn, repeat):
         wall = min(wall, time.perf_counter() - t0)
         cpu = min(cpu, time.process_time() - c0)
     return (wall, cpu), result
-
-
-def machine() -> str:
-    model = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return (f"{model}, {cores} cores available ({os.cpu_count()} logical), Python {platform.python_version()}, "
-            f"numpy {np.__version__}")
 
 
 def main() -> None:
