@@ -20,8 +20,6 @@ i-th DOF of side A is joined to the i-th DOF of side B.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 

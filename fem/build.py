@@ -121,7 +121,3 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
     t["craig_bampton"] = time.perf_counter() - t0
     return PlateBuild(config, model, damping, modes, phi_m.T.copy(), G0, Gres, Gres2, freq, H, cb, t)
 
-
-def mount_stiffness(G: np.ndarray) -> np.ndarray:
-    """Static mount stiffness (inverse of the static receptance)."""
-    return np.linalg.inv(G)

@@ -103,6 +103,16 @@ def _num(cfg: dict, key: str, where: str, lo: float | None = None, lo_open: bool
     return float(v)
 
 
+def _entry(item: Any, where: str, defaults: dict) -> dict:
+    """An array-of-tables entry merged over its defaults; ``where`` is ``"name.i."``."""
+    if not isinstance(item, dict):
+        raise ConfigError(f"{where[:-1]} must be a table")
+    unknown = set(item) - set(defaults)
+    if unknown:
+        raise ConfigError(f"unknown key '{where}{sorted(unknown)[0]}' (valid: {sorted(defaults)})")
+    return {**defaults, **item}
+
+
 def _choice(cfg: dict, key: str, where: str, options: tuple) -> str:
     v = cfg.get(key)
     if v not in options:
@@ -220,12 +230,7 @@ class PlateConfig:
         layers = []
         for i, item in enumerate(layers_cfg):
             where = f"laminate.layers.{i}."
-            if not isinstance(item, dict):
-                raise ConfigError(f"{where[:-1]} must be a table")
-            unknown = set(item) - set(LAYER_KEYS)
-            if unknown:
-                raise ConfigError(f"unknown key '{where}{sorted(unknown)[0]}' (valid: {sorted(LAYER_KEYS)})")
-            vals = {**LAYER_KEYS, **item}
+            vals = _entry(item, where, LAYER_KEYS)
             nums = {}
             for key in ("thickness", "E1", "E2", "G12", "G13", "G23"):
                 nums[key] = _num(vals, key, where, 0.0, True)
@@ -248,12 +253,7 @@ class PlateConfig:
         out, names = [], set()
         for i, item in enumerate(mounts):
             where = f"mounts.{i}."
-            if not isinstance(item, dict):
-                raise ConfigError(f"mounts.{i} must be a table")
-            unknown = set(item) - set(MOUNT_KEYS)
-            if unknown:
-                raise ConfigError(f"unknown key '{where}{sorted(unknown)[0]}' (valid: {sorted(MOUNT_KEYS)})")
-            vals = {**MOUNT_KEYS, **item}
+            vals = _entry(item, where, MOUNT_KEYS)
             name = vals["name"]
             if not isinstance(name, str) or not name or "+" in name:
                 raise ConfigError(f"{where}name must be a non-empty string without '+', got {name!r}")

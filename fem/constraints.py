@@ -190,10 +190,6 @@ def _check_inside_plate(mesh: Mesh, fp: Footprint, k: int, tol: float) -> None:
             f"mounts[{k}] ('{fp.name}'): footprint {fp.shape} of size {fp.size} m at {list(fp.center)} "
             f"lies (partly) outside the plate [{px.min():g}, {px.max():g}] x [{py.min():g}, {py.max():g}] m"
         )
-    # some element must lie in the footprint (not all of it in a hole)
-    inside_elem = _elements_inside(mesh, fp, tol)
-    if not inside_elem.any():
-        raise ValueError(f"mounts[{k}] ('{fp.name}'): no element of the mesh lies inside the footprint")
 
 
 def _elements_inside(mesh: Mesh, fp: Footprint, tol: float) -> np.ndarray:
@@ -210,6 +206,8 @@ def _polygon_area(corners: np.ndarray) -> np.ndarray:
 def _check_resolved(mesh: Mesh, fp: Footprint, k: int, tol: float) -> None:
     """At least 2 elements across the footprint and >= 50 % of its area covered by whole elements."""
     inside = _elements_inside(mesh, fp, tol)
+    if not inside.any():
+        raise ValueError(f"mounts[{k}] ('{fp.name}'): no element of the mesh lies inside the footprint")
     corners = mesh.p[:, mesh.t]
     area = _polygon_area(corners[:, :, inside]).sum()
     nominal = fp.size ** 2 if fp.shape == "square" else np.pi * fp.half ** 2

@@ -66,12 +66,6 @@ def static_solutions(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
     return X
 
 
-def static_flexibility(K: sp.spmatrix, dofs: np.ndarray) -> np.ndarray:
-    """``(K^-1)[dofs, dofs]`` by a sparse LU solve with len(dofs) right-hand sides."""
-    G = static_solutions(K, dofs)[dofs]
-    return 0.5 * (G + G.T)
-
-
 def residual_terms(
     K: sp.spmatrix, M: sp.spmatrix, dofs: np.ndarray, omega_n: np.ndarray, phi_out: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

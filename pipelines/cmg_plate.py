@@ -86,9 +86,11 @@ class CMGOnBase:
     by the step-2 joint load on the bracket at c1.
     """
 
-    def __init__(self, params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray, spin_rad_s,
+    def __init__(self, params: cmg.CMGParams, theta_rad: np.ndarray, parts: list[Substructure],
                  plate_receptance: np.ndarray | None):
-        fw, bracket = cmg_substructures(params, frequency_hz, spin_rad_s)
+        """``parts`` = ``cmg_substructures(params, frequency_hz, spin)`` (shared by the flexible and rigid cases)."""
+        fw, bracket = parts
+        frequency_hz = fw.frequency_hz
         self.flexible = plate_receptance is not None
         c1 = ("bracket", "bracket_c1")
         if self.flexible:
@@ -139,9 +141,9 @@ class Transfers:
 def transfers(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray,
               plate_receptance: np.ndarray) -> Transfers:
     """Transfer functions over a grid (0 Hz must already be removed)."""
-    spin = params.spin_rad_s
-    flex = CMGOnBase(params, theta_rad, frequency_hz, spin, plate_receptance)
-    rigid = CMGOnBase(params, theta_rad, frequency_hz, spin, None)
+    parts = cmg_substructures(params, frequency_hz, params.spin_rad_s)
+    flex = CMGOnBase(params, theta_rad, parts, plate_receptance)
+    rigid = CMGOnBase(params, theta_rad, parts, None)
     w2 = (2 * np.pi * np.asarray(frequency_hz)) ** 2
     accel_f = -w2[:, None, None] * flex.mount_receptance()
     return Transfers(np.asarray(frequency_hz), flex.load_transfer(), accel_f, rigid.load_transfer())
@@ -174,9 +176,10 @@ def harmonic_response(params: cmg.CMGParams, theta_rad: np.ndarray, spin_rad_s: 
     if np.any(spin <= 0):
         raise ValueError("spin speeds must be > 0 rad/s (0 rpm has no imbalance load)")
     f = spin / (2 * np.pi)
-    force = np.stack([cmg.imbalance_load(params, s) for s in spin])  # [S, 6], frame g
-    load_f, disp_f = CMGOnBase(params, theta_rad, f, spin, plate_receptance).response(force)
-    load_r, _ = CMGOnBase(params, theta_rad, f, spin, None).response(force)
+    force = cmg.imbalance_load(params, 1.0)[None, :] * spin[:, None] ** 2  # [S, 6], frame g (load ~ W^2)
+    parts = cmg_substructures(params, f, spin)
+    load_f, disp_f = CMGOnBase(params, theta_rad, parts, plate_receptance).response(force)
+    load_r, _ = CMGOnBase(params, theta_rad, parts, None).response(force)
     w2 = spin**2
     accel_f = -w2[:, None] * disp_f
     accel_t = -w2[:, None] * np.einsum("sij,tsj->tsi", plate_receptance, load_r)

@@ -100,6 +100,11 @@ def stale_reason(plate, path_given: bool) -> str | None:
     return None
 
 
+def plot_index(theta_deg: np.ndarray, plot_angle_deg: float) -> int:
+    """Index of the analysed gimbal angle closest to ``plot_angle_deg`` (modulo 360)."""
+    return int(np.argmin(np.abs(((np.asarray(theta_deg) - plot_angle_deg) + 180) % 360 - 180)))
+
+
 def file_sha256(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -201,7 +206,7 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict) ->
     written.append(report.write_csv(out / "traditional_error.csv", tables["traditional"]))
     d = res.datasets
     th = res.gimbal_angle_deg
-    k = int(np.argmin(np.abs(((th - args.plot_angle) + 180) % 360 - 180)))
+    k = plot_index(th, args.plot_angle)
     if not args.no_plots:
         written.append(report.plot_versus_angle(
             out / "fig15_reaction_loads.png", th,
@@ -255,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(report.format_table(tables["traditional"], "Traditional method (rigid-base loads on the bare plate FRF) vs coupled"))
     fn, zr = res.datasets["flexible/natural_frequency_hz"], res.datasets["flexible/damping_ratio"]
-    k = int(np.argmin(np.abs(((res.gimbal_angle_deg - args.plot_angle) + 180) % 360 - 180)))
+    k = plot_index(res.gimbal_angle_deg, args.plot_angle)
     print(f"\ncoupled CMG-plate modes at {res.spin_speed_rpm:g} rpm, gimbal angle {res.gimbal_angle_deg[k]:g} deg: "
           + ", ".join(f"{f:.2f} Hz (zeta {z:.1e})" for f, z in zip(fn[k], zr[k]) if np.isfinite(f)))
     p = res.datasets["flexible/power_into_plate"]

@@ -1,6 +1,5 @@
 """The coupled analysis against independently assembled models and physical limits."""
 
-import os
 from pathlib import Path
 
 import h5py
@@ -8,51 +7,22 @@ import numpy as np
 import pytest
 
 import cmg
-from fem.build import build
-from fem.config import PlateConfig
-from fem.plate_file import read_plate, write_plate
+from fem.plate_file import read_plate
 from pipelines import couple
 from pipelines.cmg_plate import drop_zero, harmonic_response, transfers
+from pipelines.multibody.reference import assembled_response
 
 THETA = np.deg2rad([0.0, 30.0, 135.0, 250.0])
-COARSE = ["mesh.element_size=0.1", "mesh.edge_size=0.025", "frequency.step_hz=2.5"]
 
 
 @pytest.fixture(scope="module")
-def plate_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("couple") / "plate.h5"
-    write_plate(path, build(PlateConfig.load(overrides=COARSE)))
-    return path
+def plate_file(coarse_plate_file):
+    return coarse_plate_file
 
 
 @pytest.fixture(scope="module")
 def plate(plate_file):
     return read_plate(plate_file)
-
-
-def assembled_response(params, theta, f_hz, H_plate, force_g):
-    """Independent model: the 18-DOF CMG (point springs, frame 0) + the plate mount impedance
-    Z = H^-1 at the bracket base, solved directly. Returns (load on plate, mount accel) [T, F, 6, k]."""
-    loads, accs = [], []
-    c2 = cmg.point_transfer(cmg.bracket_c2_offset(params))  # u_c2 = P u_c1
-    S = np.zeros((6, 18))
-    S[:, 12:] = c2
-    for t in np.atleast_1d(theta):
-        M, C, G, K, _ = cmg.assembled_matrices(params, params.spin_rad_s, t, base="free", frame="0")
-        f0 = np.zeros((18, force_g.shape[-1]), dtype=complex)
-        f0[:6] = cmg.gimbal_rotation(t) @ force_g
-        lt, at = [], []
-        for k, fk in enumerate(np.atleast_1d(f_hz)):
-            w = 2 * np.pi * fk
-            Zp = np.linalg.inv(H_plate[k])
-            D = K + 1j * w * (C + G) - w**2 * M + S.T @ Zp @ S
-            u = np.linalg.solve(D, f0)
-            u_mount = S @ u
-            lt.append(Zp @ u_mount)  # load on the plate = plate impedance x mount motion
-            at.append(-(w**2) * u_mount)
-        loads.append(lt)
-        accs.append(at)
-    return np.array(loads), np.array(accs)
 
 
 def relerr(a, b):
@@ -179,7 +149,7 @@ def test_pipeline_end_to_end(plate_file, tmp_path):
         for name, shape in shapes.items():
             assert f[name].shape == shape, name
         assert f["flexible/load_transfer"].dtype == np.complex128
-        # the fundamental equals the transfer at 100 Hz times the imbalance load (100 Hz is on the 2.5 Hz grid)
+        # the fundamental equals the transfer at 100 Hz times the imbalance load (100 Hz is on the 5 Hz grid)
         k = int(np.argmin(np.abs(f["frequency_hz"][()] - 100.0)))
         imb = cmg.imbalance_load(cmg.CMGParams.default())
         np.testing.assert_allclose(f["flexible/load_transfer"][:, k] @ imb, f["flexible/reaction_load_fundamental"][()],

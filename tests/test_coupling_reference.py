@@ -220,7 +220,6 @@ def test_decoupling_round_trip():
 
 def test_speed_sweep_paired_samples_nonmonotonic():
     """Frequency axis as a sample axis: per-sample gyroscopic matrix, non-monotonic grid."""
-    rng = np.random.default_rng(13)
     subs, joints = three_body(14)
     fs = np.array([100.0, 40.0, 250.0, 40.0, 5.0])
     spin = np.array([1.0, 0.2, 3.0, 0.7, 0.0])

@@ -12,25 +12,19 @@ exudyn = pytest.importorskip(
 )
 
 import cmg  # noqa: E402
-from fem.build import build  # noqa: E402
-from fem.config import PlateConfig  # noqa: E402
-from fem.plate_file import read_plate, write_plate  # noqa: E402
+from fem.plate_file import read_plate  # noqa: E402
 from pipelines import couple, validate  # noqa: E402
 from pipelines.multibody.model import JOINT_TORQUE_SIGNS, IntegrationSettings  # noqa: E402
 from pipelines.multibody.plate_body import plate_superelement  # noqa: E402
 from pipelines.multibody.reference import frequency_domain_reference  # noqa: E402
 from pipelines.multibody.runner import run_angle  # noqa: E402
 
-COARSE = ["mesh.element_size=0.1", "mesh.edge_size=0.025", "frequency.step_hz=5.0",
-          "output.vtu=false", "output.png=false"]
 SHORT = IntegrationSettings(step_s=2.0**-13, duration_s=1.0, settle_s=0.25)
 
 
 @pytest.fixture(scope="module")
-def plate_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("validate_model") / "plate.h5"
-    write_plate(path, build(PlateConfig.load(overrides=COARSE)))
-    return path
+def plate_file(coarse_plate_file):
+    return coarse_plate_file
 
 
 @pytest.fixture(scope="module")

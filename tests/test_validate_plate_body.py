@@ -7,22 +7,17 @@ import numpy as np
 import pytest
 
 import cmg
-from fem.build import build
-from fem.config import PlateConfig
 from fem.frf import Damping
-from fem.plate_file import read_plate, write_plate
+from fem.plate_file import read_plate
 from pipelines.cmg_plate import harmonic_response
 from pipelines.multibody.plate_body import plate_superelement
 from pipelines.multibody.reference import frequency_domain_reference
 
-COARSE = ["mesh.element_size=0.1", "mesh.edge_size=0.025", "frequency.step_hz=5.0"]
 
 
 @pytest.fixture(scope="module")
-def plate(tmp_path_factory):
-    path = tmp_path_factory.mktemp("validate_plate") / "plate.h5"
-    write_plate(path, build(PlateConfig.load(overrides=COARSE + ["output.vtu=false", "output.png=false"])))
-    return read_plate(path)
+def plate(coarse_plate_file):
+    return read_plate(coarse_plate_file)
 
 
 def test_superelement_matches_dsm_receptance(plate):

@@ -7,7 +7,7 @@ modal + residual, or the superelement's) at the bracket base c2, solved
 directly: ``(K + i W (C + G) - W^2 M + S^T Z S) u = f``, ``u_c2 = S u`` with
 ``S = P(r_c2)`` on the bracket block. Load on the plate ``Z u_c2``, mount
 acceleration ``-W^2 u_c2``. Rigid base: ``cmg.blocked_loads``.
-Used by the CI test and as a cross-check of ``results.h5``.
+Used by the CI tests (of the couple step too) and as a cross-check of ``results.h5``.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 import cmg
 
-__all__ = ["HarmonicReference", "frequency_domain_reference"]
+__all__ = ["HarmonicReference", "assembled_response", "frequency_domain_reference"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,40 @@ class HarmonicReference:
     flexible_load: NDArray[np.complex128]
     flexible_accel: NDArray[np.complex128]
     rigid_load: NDArray[np.complex128]
+
+
+def assembled_response(
+    params: cmg.CMGParams,
+    theta_rad: ArrayLike,
+    frequency_hz: ArrayLike,
+    mount_receptance: NDArray[np.complex128],
+    force_g: NDArray[np.complex128],
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """Direct solve of the assembled model (see the module docstring), batched over frequency.
+
+    theta [T] rad; frequency_hz [F] (> 0) with the plate receptance ``mount_receptance``
+    [F, 6, 6] there; ``force_g`` [6, k]: loads at the flywheel COM in frame g (the
+    columns of ``eye(6)`` give transfers). Spin W = params.spin_rad_s.
+    Returns (load on the plate, mount acceleration), each [T, F, 6, k].
+    """
+    w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
+    h = np.asarray(mount_receptance, dtype=complex)
+    if h.shape != (w.size, 6, 6):
+        raise ValueError(f"mount_receptance must be [{w.size}, 6, 6], got {h.shape}")
+    z = np.linalg.inv(h)  # [F, 6, 6]
+    s = np.zeros((6, 18))
+    s[:, 12:] = cmg.point_transfer(cmg.bracket_c2_offset(params))
+    ww = w[:, None, None]
+    loads, accels = [], []
+    for t in np.atleast_1d(np.asarray(theta_rad, dtype=float)):  # matrix build per angle; frequencies batched
+        m, c, g, k, _ = cmg.assembled_matrices(params, params.spin_rad_s, t, base="free", frame="0")
+        f = np.zeros((18, force_g.shape[-1]), dtype=complex)
+        f[:6] = cmg.gimbal_rotation(t) @ force_g
+        u = np.linalg.solve(k + 1j * ww * (c + g) - ww**2 * m + s.T @ z @ s, f[None])  # [F, 18, k]
+        u_c2 = s @ u
+        loads.append(z @ u_c2)
+        accels.append(-(ww**2) * u_c2)
+    return np.array(loads), np.array(accels)
 
 
 def frequency_domain_reference(
@@ -46,19 +80,8 @@ def frequency_domain_reference(
     h = np.asarray(mount_receptance, dtype=complex)
     if h.shape != (6, 6):
         raise ValueError(f"mount_receptance must be [6, 6], got {h.shape}")
-    z = np.linalg.inv(h)
     th = np.atleast_1d(np.asarray(theta_rad, dtype=float))
-    s = np.zeros((6, 18))
-    s[:, 12:] = cmg.point_transfer(cmg.bracket_c2_offset(params))
-    f_g = cmg.imbalance_load(params, w)
-    loads, accels = [], []
-    for t in th:
-        m, c, g, k, _ = cmg.assembled_matrices(params, w, t, base="free", frame="0")
-        f = np.zeros(18, dtype=complex)
-        f[:6] = cmg.gimbal_rotation(t) @ f_g
-        u = np.linalg.solve(k + 1j * w * (c + g) - w * w * m + s.T @ z @ s, f)
-        u_c2 = s @ u
-        loads.append(z @ u_c2)
-        accels.append(-w * w * u_c2)
+    f_g = cmg.imbalance_load(params, w)[:, None]
+    loads, accels = assembled_response(params, th, [w / (2 * np.pi)], h[None], f_g)
     rigid = np.asarray(cmg.blocked_loads(params, th, w)).reshape(th.size, 6)
-    return HarmonicReference(np.rad2deg(th), np.array(loads), np.array(accels), rigid)
+    return HarmonicReference(np.rad2deg(th), loads[:, 0, :, 0], accels[:, 0, :, 0], rigid)
