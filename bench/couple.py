@@ -90,7 +90,7 @@ def main() -> None:
 
         b = build(PlateConfig.load())
         f_all, H_all = b.frequency_hz, b.H
-        rec = lambda fr: modal_frf(2 * np.pi * np.asarray(fr), b.modes.omega, b.mount_shapes.T, b.damping,  # noqa: E731
+        rec = lambda fr: modal_frf(2 * np.pi * np.asarray(fr), b.modes.omega, b.mount_shapes, b.damping,  # noqa: E731
                                    b.residual, b.residual2)
     params = cmg.CMGParams.default()
     theta = np.deg2rad(np.arange(0, 360, 30))

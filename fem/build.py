@@ -23,6 +23,9 @@ from .solvers import ShiftInvert, SingularStiffness
 class PlateBuild:
     """Everything the plate file stores.
 
+    Mode shapes are DOF-first, column k = mode k: ``modes.shapes`` [ndof, n],
+    ``mount_shapes`` [6M, n] (as in the plate file).
+
     A plate without mounts (``mounts = []``) is a modal survey: the mount
     arrays, the FRF and the Craig-Bampton model are None. A plate with
     rigid-body freedom (``n_rigid > 0``) has no static receptance (None);
@@ -35,7 +38,7 @@ class PlateBuild:
     modes: Modes
     mode_kind: list[str]  # [n] "rigid", "bending" or "in-plane"
     membrane_fraction: np.ndarray  # [n] share of the strain energy in the in-plane field
-    mount_shapes: np.ndarray | None  # [n_modes, 6 n_mounts]
+    mount_shapes: np.ndarray | None  # [6 n_mounts, n_modes]
     static_receptance: np.ndarray | None  # [6M, 6M] K^-1 at the mounts (supported plates)
     elastic_flexibility: np.ndarray | None  # [6M, 6M] sum over all flexible modes of phi phi^T / w^2
     residual: np.ndarray | None  # [6M, 6M] residual flexibility of the truncated modes
@@ -223,5 +226,5 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
     cb = craig_bampton(model, cutoff, min_modes, si, None if r else X0,
                        modes.shapes[model.mount_dofs, :r] if r else None)
     t["craig_bampton"] = time.perf_counter() - t0
-    return PlateBuild(config, model, damping, modes, kinds, membrane, phi_m.T.copy(), None if r else G0, G0,
+    return PlateBuild(config, model, damping, modes, kinds, membrane, phi_m, None if r else G0, G0,
                       Gres, Gres2, freq, H, cb, notes, t, response, node_h)

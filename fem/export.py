@@ -20,12 +20,12 @@ def write_modes_vtu(path: str | Path, build) -> Path:
     model = build.model
     pts = np.column_stack([model.nodes, np.zeros(model.n_nodes)])
     cells = [("quad9", model.basis.element_dofs.T.astype(np.int64))]
-    shapes = model.expand(build.modes.shapes)  # [n, N, 5]
+    shapes = model.expand(build.modes.shapes)  # [N, 5, n]
     data = {}
     for k, f in enumerate(build.modes.frequency_hz):
         name = f"mode_{k + 1:02d}_{f:.2f}Hz"
-        data[name] = shapes[k, :, :3]
-        data[name + "_rot"] = np.column_stack([shapes[k, :, 3:5], np.zeros(model.n_nodes)])
+        data[name] = shapes[:, :3, k]
+        data[name + "_rot"] = np.column_stack([shapes[:, 3:5, k], np.zeros(model.n_nodes)])
     mesh = meshio.Mesh(pts, cells, point_data=data)
     return _atomic(Path(path), lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
 
@@ -49,8 +49,8 @@ def summary_figure(build, n_modes: int = 6):
     corners = model.basis.element_dofs[:4].T
     tri = mtri.Triangulation(xy[:, 0], xy[:, 1], np.vstack([corners[:, [0, 1, 2]], corners[:, [0, 2, 3]]]))
     r = build.modes.n_rigid  # rigid-body modes (free plate) are not drawn
-    shapes = model.expand(build.modes.shapes[:, r:r + n_modes])
-    n = min(n_modes, shapes.shape[0])
+    shapes = model.expand(build.modes.shapes[:, r:r + n_modes])  # [N, 5, n]
+    n = min(n_modes, shapes.shape[2])
     span = np.ptp(xy, axis=0)
     pw = 3.6
     ph = max(1.2, min(3.2, pw * span[1] / span[0]))
@@ -60,7 +60,7 @@ def summary_figure(build, n_modes: int = 6):
     gs = axes[0, 0].get_gridspec()  # before the colour bars split the panels
     for k in range(n):
         ax = axes[k // 3, k % 3]
-        w = shapes[k, :, 2]
+        w = shapes[:, 2, k]
         norm = ps.diverging_norm(w)
         cs = ax.tricontourf(tri, w, levels=np.linspace(norm.vmin, norm.vmax, 22), cmap=cmap, norm=norm)
         for fp in model.footprints:
@@ -93,7 +93,7 @@ def summary_figure(build, n_modes: int = 6):
     fx = np.geomspace(f_lo, f_hi, 600)
     from .frf import modal_frf
 
-    Hx = modal_frf(2 * np.pi * fx, 2 * np.pi * build.modes.frequency_hz, build.mount_shapes.T, build.damping,
+    Hx = modal_frf(2 * np.pi * fx, 2 * np.pi * build.modes.frequency_hz, build.mount_shapes, build.damping,
                    build.residual, build.residual2)
     ps.log_axis(ax, "x")
     ps.log_axis(ax, "y")

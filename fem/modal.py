@@ -41,7 +41,11 @@ DEGENERATE_TOL = 1e-8  # eigenvalues closer than this (relative) share one canon
 @dataclass
 class Modes:
     """``omega`` [n] rad/s (ascending; the ``n_rigid`` rigid-body modes first, at exactly 0),
-    ``shapes`` [ndof, n] mass-normalized."""
+    ``shapes`` [ndof, n] mass-normalized.
+
+    Axis order (the one used everywhere: modes, mount shapes, plate file): DOF
+    first, mode last, so column ``k`` of ``shapes`` is mode ``k``.
+    """
 
     omega: np.ndarray
     shapes: np.ndarray

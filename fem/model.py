@@ -64,9 +64,9 @@ class PlateModel:
         return self.reduction.labels
 
     def expand(self, q: np.ndarray) -> np.ndarray:
-        """Reduced vectors ``q`` [nq, k] to nodal fields [k, N, 5] (u, v, w, rx, ry)."""
+        """Reduced vectors ``q`` [nq, k] to nodal fields [N, 5, k] (u, v, w, rx, ry; column k stays last)."""
         full = self.reduction.T @ q
-        return full.reshape(5, self.n_nodes, -1).transpose(2, 1, 0)
+        return full.reshape(5, self.n_nodes, -1).transpose(1, 0, 2)
 
     def total_mass(self) -> float:
         """Mass (kg) from the assembled mass matrix: rigid x-translation kinetic energy."""

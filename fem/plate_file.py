@@ -1,6 +1,6 @@
 """The plate HDF5 file: the contract between ``build_plate`` and the coupling step.
 
-Schema ``cmgplate.plate`` version 2 (layout in ``docs/files.md``): every group
+Schema ``cmgplate.plate`` version 3 (layout in ``docs/files.md``): every group
 opens with xarray (``xr.open_dataset(path, engine="h5netcdf", group=g)``),
 named dimensions with coordinates, ``units`` on every variable (``fem.h5layout``).
 ``write_plate`` writes atomically (temporary file in the same folder, then
@@ -28,7 +28,7 @@ from .h5layout import labels as read_labels
 from .response_points import ResponsePointData, read_group, write_group
 
 SCHEMA = "cmgplate.plate"
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 FIELDS = ("u", "v", "w", "rx", "ry")
 LAYER_PROPERTIES = ("thickness", "E1", "E2", "nu12", "G12", "G13", "G23", "rho", "angle")
@@ -83,13 +83,13 @@ VARS = {
                                  "meeting there; the compliance of a point mount grows like ln(1/h)); 0 for footprints"),
     "modes/natural_frequency": Var("modes/natural_frequency", ("mode",), "Hz", "undamped natural frequency"),
     "modes/modal_mass": Var("modes/modal_mass", ("mode",), "kg", "modal mass (mass-normalized shapes: 1)"),
-    "modes/shapes": Var("modes/shapes", ("mode", "node", "field"), "m kg^-1/2 (u, v, w), rad kg^-1/2 (rx, ry)",
+    "modes/shapes": Var("modes/shapes", ("node", "field", "mode"), "m kg^-1/2 (u, v, w), rad kg^-1/2 (rx, ry)",
                         "mass-normalized nodal mode shapes"),
     "modes/kind": Var("modes/kind", ("mode",), "", "mode type: rigid (rigid-body, 0 Hz), bending or in-plane "
                       "(in-plane share of the strain energy > 0.5)"),
     "modes/membrane_energy_fraction": Var("modes/membrane_energy_fraction", ("mode",), "1",
                                           "share of the mode's strain energy in the in-plane (u, v) field"),
-    "modes/mount_shapes": Var("modes/mount_shapes", ("mode", "dof"), "m kg^-1/2 (UX, UY, UZ), rad kg^-1/2 (RX, RY, RZ)",
+    "modes/mount_shapes": Var("modes/mount_shapes", ("dof", "mode"), "m kg^-1/2 (UX, UY, UZ), rad kg^-1/2 (RX, RY, RZ)",
                               "mass-normalized mode shapes at the mount reference DOFs"),
     "frf/H": Var("frf/H", ("frequency", "output", "input"), RECEPTANCE_UNITS,
                  "receptance H[frequency, output, input] at the mount reference DOFs: modal superposition + residual terms",
@@ -149,7 +149,7 @@ def write_plate(path: str | Path, build) -> Path:
         "mounts/node_mesh_size": np.array([build.node_mesh_size.get(fp.name, 0.0) for fp in fps], dtype=float),
         "modes/natural_frequency": build.modes.frequency_hz,
         "modes/modal_mass": np.ones(n_modes),
-        "modes/shapes": model.expand(build.modes.shapes),  # [n, N, 5]
+        "modes/shapes": model.expand(build.modes.shapes),  # [N, 5, n]
         "modes/kind": build.mode_kind,
         "modes/membrane_energy_fraction": build.membrane_fraction,
         "modes/mount_shapes": build.mount_shapes,
@@ -239,7 +239,8 @@ def write_plate(path: str | Path, build) -> Path:
 
 @dataclass
 class PlateData:
-    """A plate file in memory (SI units). FRF arrays are [frequency, out, in]."""
+    """A plate file in memory (SI units). FRF arrays are [frequency, out, in]; mode shapes are
+    DOF-first, column k = mode k (``mount_shapes`` [6M, n], as ``fem.modal.Modes.shapes``)."""
 
     path: Path
     schema_version: int
@@ -250,7 +251,7 @@ class PlateData:
     frequency_hz: np.ndarray | None
     H: np.ndarray | None
     modal_frequency_hz: np.ndarray
-    mount_shapes: np.ndarray | None
+    mount_shapes: np.ndarray | None  # [6M, n_modes]
     static_receptance: np.ndarray | None  # None for a free plate
     residual_flexibility: np.ndarray | None
     residual_inertia: np.ndarray | None
@@ -282,7 +283,7 @@ class PlateData:
             raise ValueError(f"plate file '{self.path}' has no mounts (built with mounts = []): it holds modes only")
         w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
         return modal_frf(
-            w, 2 * np.pi * self.modal_frequency_hz, self.mount_shapes.T, self.damping,
+            w, 2 * np.pi * self.modal_frequency_hz, self.mount_shapes, self.damping,
             self.residual_flexibility, self.residual_inertia,
         )
 

@@ -156,7 +156,7 @@ def check_arrays(data) -> None:
         _fail(p, f"frf H is {data.H.dtype}, expected complex (a receptance has a phase)")
     _shape(p, "frf H", data.H, (F, n, n))
     check_grid(p, data.frequency_hz, data.config_toml, data.free)
-    _shape(p, "modes mount_shapes", data.mount_shapes, (m, n))
+    _shape(p, "modes mount_shapes", data.mount_shapes, (n, m))
     if data.mode_kind and len(data.mode_kind) != m:
         _fail(p, f"modes kind has {len(data.mode_kind)} entries for {m} modes")
     if data.static_receptance is None and not data.free:
@@ -169,7 +169,7 @@ def check_arrays(data) -> None:
     if rp is not None:
         _shape(p, "response_points H", rp.H, (F, nb - n, n))
         _shape(p, "response_points H_points", rp.H_points, (F, nb - n, nb - n))
-        _shape(p, "response_points mode_shapes", rp.mode_shapes, (m, nb - n))
+        _shape(p, "response_points mode_shapes", rp.mode_shapes, (nb - n, m))
         for name in ("static_receptance", "residual_flexibility", "residual_inertia"):
             _shape(p, f"response_points {name}", getattr(rp, name), (nb, nb))
     for name in ("cb_K_bb", "cb_M_bb"):

@@ -53,7 +53,7 @@ def rename_footprint_error(exc: ValueError, n_mounts: int) -> ValueError:
 class ResponseFRF:
     """Response-point FRFs of a plate build (SI; arrays ``[frequency, out, in]``).
 
-    ``labels`` [6P]; ``centers`` [P, 2] m; ``shapes`` [n_modes, 6P] mass-normalized;
+    ``labels`` [6P]; ``centers`` [P, 2] m; ``shapes`` [6P, n_modes] mass-normalized (column k = mode k);
     ``residual``/``residual2`` [6(M+P), 6(M+P)] over mounts then points;
     ``H_pm`` [F, 6P, 6M]; ``H_pp`` [F, 6P, 6P].
     """
@@ -81,7 +81,7 @@ def synthesize(model, modes, n_mounts: int, frequency_hz: np.ndarray, damping: D
                                      modes.shapes[:, :r] if r else None)
     H = modal_frf(2 * np.pi * np.asarray(frequency_hz, dtype=float), modes.omega, phi[nm:], damping,
                   Gres[nm:], Gres2[nm:], phi_in=phi)
-    return ResponseFRF(list(model.footprints[n_mounts:]), list(model.mount_labels[nm:]), phi[nm:].T.copy(),
+    return ResponseFRF(list(model.footprints[n_mounts:]), list(model.mount_labels[nm:]), phi[nm:],
                        G0, Gres, Gres2, H[:, :, :nm], H[:, :, nm:])
 
 
@@ -90,7 +90,7 @@ def write_group(w: LayoutWriter, resp: ResponseFRF | None, thickness: float, mou
     if resp is None:
         return
     fps = resp.footprints
-    n_modes = resp.shapes.shape[0]
+    n_modes = resp.shapes.shape[1]
     reference = list(mount_labels) + list(resp.labels)
     for spec, values in (
         (Coord("point", "", "response point name (DOF labels name+UX ... name+RZ)"), [fp.name for fp in fps]),
@@ -115,7 +115,7 @@ def write_group(w: LayoutWriter, resp: ResponseFRF | None, thickness: float, mou
         (Var(f"{GROUP}/size", ("point",), "m", "footprint size: side of a square or diameter of a circle"),
          np.array([fp.size for fp in fps])),
         (Var(f"{GROUP}/shape", ("point",), "", "footprint shape: square or circle"), [fp.shape for fp in fps]),
-        (Var(f"{GROUP}/mode_shapes", ("mode", "point_dof"), "m kg^-1/2 (UX, UY, UZ), rad kg^-1/2 (RX, RY, RZ)",
+        (Var(f"{GROUP}/mode_shapes", ("point_dof", "mode"), "m kg^-1/2 (UX, UY, UZ), rad kg^-1/2 (RX, RY, RZ)",
              "mass-normalized mode shapes at the response-point DOFs"), resp.shapes),
         (Var(f"{GROUP}/static_receptance", ("reference_output", "reference_input"), rec,
              "K^-1 over the mount and response-point DOFs"), resp.static_receptance),
@@ -147,7 +147,7 @@ class ResponsePointData:
     reference_points: np.ndarray  # [P, 3] m
     size: np.ndarray  # [P] m
     shape: list[str]
-    mode_shapes: np.ndarray  # [n_modes, 6P]
+    mode_shapes: np.ndarray  # [6P, n_modes]
     static_receptance: np.ndarray  # [6(M+P), 6(M+P)]
     residual_flexibility: np.ndarray
     residual_inertia: np.ndarray
@@ -176,6 +176,6 @@ def reference_receptance(plate, frequency_hz: np.ndarray) -> np.ndarray:
     if rp is None:
         return plate.receptance(frequency_hz)
     w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
-    phi = np.hstack([plate.mount_shapes, rp.mode_shapes]).T
+    phi = np.vstack([plate.mount_shapes, rp.mode_shapes])
     return modal_frf(w, 2 * np.pi * plate.modal_frequency_hz, phi, plate.damping,
                      rp.residual_flexibility, rp.residual_inertia)

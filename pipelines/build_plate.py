@@ -88,7 +88,7 @@ def summary_table(result, out: Path, wall: dict[str, float]) -> str:
                 lines.append(f"  {lab:<14s} {K[i, i]:12.4e} {unit}")
         else:
             r = result.n_rigid
-            phi = result.mount_shapes[:r].T  # [6M, r]
+            phi = result.mount_shapes[:, :r]  # [6M, r]
             mass = np.linalg.pinv(phi[:6] @ phi[:6].T) if r >= 6 else None
             if mass is not None:
                 lines.append(f"rigid-body mass at {result.labels[0].split('+')[0]} (inverse of the rigid-body mass line): "

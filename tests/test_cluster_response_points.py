@@ -67,7 +67,7 @@ def test_craig_bampton_with_response_points(plate):
     K = np.block([[Kbb, np.zeros((nb, nq))], [np.zeros((nq, nb)), np.diag(wq**2)]])
     M = np.block([[Mbb, Mbq], [Mbq.T, np.eye(nq)]])
     Hcb = np.linalg.inv(K - w**2 * M)[:nb, :nb]
-    phi = np.hstack([p.mount_shapes, p.response_points.mode_shapes]).T
+    phi = np.vstack([p.mount_shapes, p.response_points.mode_shapes])
     rp = p.response_points
     Hm = modal_frf(np.array([w]), 2 * np.pi * p.modal_frequency_hz, phi, Damping("loss_factor", 0.0),
                    rp.residual_flexibility, rp.residual_inertia)[0]

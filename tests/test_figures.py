@@ -93,7 +93,7 @@ def test_plate_summary_figure(tmp_path):
         assert f"{b.modes.frequency_hz[k]:.1f} Hz" in ax.get_title()
         assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
         lo, hi = ax.collections[0].get_clim()
-        assert lo == -hi and hi == pytest.approx(np.abs(b.model.expand(b.modes.shapes[:, k:k + 1])[0, :, 2]).max())
+        assert lo == -hi and hi == pytest.approx(np.abs(b.model.expand(b.modes.shapes[:, k:k + 1])[:, 2, 0]).max())
     assert sum(1 for ax in fig.axes if ax.get_ylabel().startswith("w [")) == 6  # six colour bars
     frf = [ax for ax in fig.axes if ax.get_xscale() == "log"]
     assert len(frf) == 1 and frf[0].get_yscale() == "log"

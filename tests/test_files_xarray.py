@@ -75,7 +75,7 @@ def test_plate_file_opens_with_xarray(coarse_plate_file):
     np.testing.assert_array_equal(frf.H.sel(output="mount+RX", input="mount+UY").values, plate.H[:, 3, 1])
     np.testing.assert_array_equal(frf.static_receptance.values, plate.static_receptance)
     modes = ds["/modes"]
-    assert modes.shapes.dims == ("mode", "node", "field") and list(modes.field.values) == ["u", "v", "w", "rx", "ry"]
+    assert modes.shapes.dims == ("node", "field", "mode") and list(modes.field.values) == ["u", "v", "w", "rx", "ry"]
     np.testing.assert_array_equal(modes.natural_frequency.values, plate.modal_frequency_hz)
     assert modes.natural_frequency.attrs["units"] == "Hz"
     assert ds["/mesh"].nodes.sizes["node"] == modes.sizes["node"]
@@ -97,12 +97,14 @@ def test_chunk_shape_rule():
     assert chunks_for((20, 200000, 5), 8) == (1, 26214, 5)
 
 
-def test_old_plate_schema_is_refused_with_the_rebuild_command(coarse_plate_file, tmp_path):
-    old = tmp_path / "v1.h5"
+@pytest.mark.parametrize("version", [1, 2])  # v2: mode-first shapes [mode, ...]; v3 is DOF-first
+def test_old_plate_schema_is_refused_with_the_rebuild_command(coarse_plate_file, tmp_path, version):
+    old = tmp_path / f"v{version}.h5"
     old.write_bytes(coarse_plate_file.read_bytes())
     with h5py.File(old, "a") as f:
-        f.attrs["schema_version"] = 1
-    with pytest.raises(PlateFileError, match=r"version 1.*python -m pipelines\.build_plate --out .*v1\.h5"):
+        f.attrs["schema_version"] = version
+    with pytest.raises(PlateFileError, match=rf"version {version}; this software reads version 3.*"
+                                             rf"python -m pipelines\.build_plate --out .*v{version}\.h5"):
         read_plate(old)
 
 

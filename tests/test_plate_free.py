@@ -49,7 +49,7 @@ def test_rigid_body_mass_line_is_total_mass_and_inertia_at_mount(free_build):
     b = free_build
     assert b.free and b.n_rigid == 6 and b.mode_kind[:6] == ["rigid"] * 6
     assert np.all(b.modes.omega[:6] == 0.0) and b.modes.omega[6] > 2 * np.pi * 100
-    phi = b.mount_shapes[:6].T  # [6, 6] rigid-body modes at the mount
+    phi = b.mount_shapes[:, :6]  # [6, 6] rigid-body modes at the mount
     mass_line = phi @ phi.T  # H_rigid = -mass_line / w^2
     ref = rigid_mass_at_mount(1.0, 0.5, (0.5, 0.25), ahsp())
     err = np.abs(np.linalg.inv(mass_line) - ref).max() / np.abs(ref).max()
@@ -69,8 +69,8 @@ def test_free_receptance_equals_direct_solve_on_the_singular_system(free_build, 
     damping = b.damping if model == "modal_ratio" else type(b.damping)("loss_factor", 0.02)
     w = 2 * np.pi * SPOT_HZ
     Hd = direct_frf(m.Kr, m.Mr, d, w, damping, b.modes.omega, b.modes.shapes)
-    Hm = modal_frf(w, b.modes.omega, b.mount_shapes.T, damping, b.residual, b.residual2)
-    Hnorelief = modal_frf(w, b.modes.omega, b.mount_shapes.T, damping, None, None)
+    Hm = modal_frf(w, b.modes.omega, b.mount_shapes, damping, b.residual, b.residual2)
+    Hnorelief = modal_frf(w, b.modes.omega, b.mount_shapes, damping, None, None)
     diag = np.einsum("fii->fi", Hm) / np.einsum("fii->fi", Hd) - 1
     entry = np.abs(Hm - Hd).max(axis=(1, 2)) / np.abs(Hd).max(axis=(1, 2))
     e_nores = np.max(np.abs(np.einsum("fii->fi", Hnorelief) / np.einsum("fii->fi", Hd) - 1))

@@ -52,7 +52,7 @@ def test_h5_round_trip_and_schema(built, tmp_path):
     with h5py.File(built) as f:
         assert f.attrs["schema"] == SCHEMA
         assert f["frf/H"].dims[0][0].name == "/frf/frequency"
-        assert f["modes/shapes"].shape[1:] == (len(f["mesh/nodes"]), 5)
+        assert f["modes/shapes"].shape[:2] == (len(f["mesh/nodes"]), 5)
         assert "mesh" in f and "laminate" in f and "craig_bampton" in f
         assert f["laminate"].attrs["total_mass_kg"] == pytest.approx(3.09 * 0.5)
 
@@ -69,7 +69,7 @@ def test_craig_bampton_reproduces_static_and_dynamic_mount_receptance(built):
     Hcb = np.linalg.inv(K - w**2 * M)[:nb, :nb]
     from fem.frf import Damping, modal_frf
 
-    Hm = modal_frf(np.array([w]), 2 * np.pi * p.modal_frequency_hz, p.mount_shapes.T, Damping("loss_factor", 0.0),
+    Hm = modal_frf(np.array([w]), 2 * np.pi * p.modal_frequency_hz, p.mount_shapes, Damping("loss_factor", 0.0),
                    p.residual_flexibility, p.residual_inertia)[0]
     assert np.abs(Hcb - Hm.real).max() / np.abs(Hm).max() < 1e-5
 

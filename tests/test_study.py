@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -61,6 +62,19 @@ def cache(coarse_plate_file, tmp_path_factory) -> Path:
     shutil.copy(coarse_plate_file, d / f"{plate.config_sha256}.h5")
     return d
 
+
+
+def test_plate_cache_does_not_serve_an_older_plate_schema(coarse_plate_file, tmp_path):
+    """A v2 plate file (mode-first shapes) under the right digest is not reused: the case rebuilds it."""
+    from pipelines.study.plate_cache import cached_path, is_cached
+
+    digest = read_plate(coarse_plate_file).config_sha256
+    path = cached_path(tmp_path, digest)
+    shutil.copy(coarse_plate_file, path)
+    assert is_cached(tmp_path, digest)
+    with h5py.File(path, "a") as f:
+        f.attrs["schema_version"] = 2
+    assert not is_cached(tmp_path, digest)
 
 CMG_GRID = """
 [[vary]]
