@@ -4,7 +4,7 @@ Reads the large arrays of an existing results file (default out/results.h5,
 made by ``python -m pipelines.couple``) and plate file (out/plate.h5), writes
 them again with each candidate filter and chunk shape, and prints one table
 against the uncompressed contiguous baseline of the same run. The project's
-choice (``fem.h5layout``: chunks of about 1 MiB, gzip level 1 + shuffle) is
+choice (``common.h5layout``: chunks of about 1 MiB, gzip level 1 + shuffle) is
 marked. Also checks that every candidate reads back bit-identical.
 
     python bench/h5_write.py [--results out/results.h5] [--plate out/plate.h5] [--repeat 2]
@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._machine import machine  # noqa: E402
-from fem.h5layout import COMPRESSION, chunks_for  # noqa: E402
+from common.h5layout import COMPRESSION, chunks_for  # noqa: E402
 
 CANDIDATES = {
     "contiguous, no filter (baseline)": None,

@@ -13,6 +13,9 @@ from collections.abc import Sequence
 DIRECTIONS: tuple[str, ...] = ("UX", "UY", "UZ", "RX", "RY", "RZ")
 """Coordinate order of a 6-DOF point: translations then small rotations."""
 
+DOF_UNITS: tuple[str, ...] = ("m", "m", "m", "rad", "rad", "rad")
+"""SI unit of each DOF in ``DIRECTIONS`` order (the loads' units: ``common.quantities.LOAD_UNITS``)."""
+
 DofSpec = str | Sequence[str]
 
 

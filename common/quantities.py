@@ -16,6 +16,7 @@ LOAD_UNITS: tuple[str, ...] = ("N", "N", "N", "N m", "N m", "N m")
 ACCEL_LABELS: tuple[str, ...] = ("ax", "ay", "az", "alpha_x", "alpha_y", "alpha_z")
 ACCEL_UNITS: tuple[str, ...] = ("m/s^2", "m/s^2", "m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
 GIMBAL_INPUT_LABELS: tuple[str, ...] = tuple(f"{c}_g" for c in LOAD_LABELS)
+RECEPTANCE_UNITS = "m/N, m/(N m), rad/N or rad/(N m): the output DOF's unit per the input load's unit"
 
 def with_units(labels: Sequence[str], units: Sequence[str]) -> tuple[str, ...]:
     """``("Fx [N]", ...)``: each label followed by its unit in brackets."""

@@ -2,7 +2,7 @@
 
 Schema ``cmgplate.plate`` version 3 (layout in ``docs/files.md``): every group
 opens with xarray (``xr.open_dataset(path, engine="h5netcdf", group=g)``),
-named dimensions with coordinates, ``units`` on every variable (``fem.h5layout``).
+named dimensions with coordinates, ``units`` on every variable (``common.h5layout``).
 ``write_plate`` writes atomically (temporary file in the same folder, then
 ``os.replace``); ``read_plate`` checks the schema name and version and raises
 ``PlateFileError`` with a clear message on a foreign, damaged or newer file.
@@ -18,13 +18,15 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from common.dofs import DOF_UNITS
 from common.files import atomic_h5
+from common.h5layout import Coord, LayoutWriter, Var, strings, text
+from common.h5layout import labels as read_labels
+from common.quantities import LOAD_UNITS, RECEPTANCE_UNITS
 from common.version import software_version
 
 from . import plate_file_checks as checks
 from .frf import Damping, modal_frf
-from .h5layout import DOF_UNITS, LOAD_UNITS, RECEPTANCE_UNITS, Coord, LayoutWriter, Var, strings, text
-from .h5layout import labels as read_labels
 from .response_points import ResponsePointData, read_group, write_group
 
 SCHEMA = "cmgplate.plate"

@@ -29,8 +29,11 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
+from common.dofs import DOF_UNITS
+from common.h5layout import Coord, LayoutWriter, Var, labels, strings
+from common.quantities import LOAD_UNITS, RECEPTANCE_UNITS
+
 from .frf import Damping, modal_frf, residual_terms
-from .h5layout import DOF_UNITS, LOAD_UNITS, RECEPTANCE_UNITS, Coord, LayoutWriter, Var, labels, strings
 from .mounts import Footprint
 
 GROUP = "response_points"

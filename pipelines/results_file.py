@@ -17,9 +17,9 @@ import h5py
 import numpy as np
 
 from common.files import atomic_h5
+from common.h5layout import Coord, LayoutWriter, Var, text
 from common.quantities import ACCEL_LABELS, ACCEL_UNITS, GIMBAL_INPUT_LABELS, LOAD_LABELS, LOAD_UNITS
 from common.version import software_version
-from fem.h5layout import Coord, LayoutWriter, Var, text
 
 SCHEMA = "cmgplate.results"
 SCHEMA_VERSION = 2

@@ -105,3 +105,19 @@ def test_fem_api_is_lazy_and_complete():
     out = subprocess.run([sys.executable, "-c", code], cwd=root, env={"PYTHONPATH": str(root), "PATH": ""},
                          capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_common_imports_no_physics_package():
+    """Every module of `common` (the HDF5 layout writer included) loads without fem, cmg, coupling or pipelines."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    modules = sorted(p.stem for p in (root / "common").glob("*.py") if p.stem != "__init__")
+    code = ("import importlib, sys\n"
+            f"for m in {modules!r}: importlib.import_module('common.' + m)\n"
+            "print(sorted({n.split('.')[0] for n in sys.modules} & {'fem', 'cmg', 'coupling', 'pipelines'}))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, env={"PYTHONPATH": str(root), "PATH": ""},
+                         capture_output=True, text=True, check=True)
+    assert "h5layout" in modules and out.stdout.split() == ["[]"]

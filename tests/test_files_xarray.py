@@ -16,7 +16,7 @@ import pytest
 xr = pytest.importorskip("xarray")
 pytest.importorskip("h5netcdf")
 
-from fem.h5layout import COMPRESS_ABOVE_BYTES, chunks_for  # noqa: E402
+from common.h5layout import COMPRESS_ABOVE_BYTES, chunks_for  # noqa: E402
 from fem.plate_file import PlateFileError, read_plate  # noqa: E402
 from pipelines import couple  # noqa: E402
 from pipelines.multibody.compare import compare  # noqa: E402

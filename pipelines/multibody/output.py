@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from common.files import atomic_h5, atomic_write
-from fem.h5layout import Coord, LayoutWriter, Var
+from common.h5layout import Coord, LayoutWriter, Var
 
 from . import ACCEL_LABELS, ACCEL_UNITS, LOAD_LABELS, LOAD_UNITS
 from .compare import ACCEPTANCE, Comparison

@@ -22,8 +22,8 @@ import h5py
 import numpy as np
 
 from common.files import atomic_write
+from common.h5layout import Coord, LayoutWriter, Var, index_coord
 from common.quantities import ACCEL_LABELS, ACCEL_UNITS, LOAD_LABELS, LOAD_UNITS
-from fem.h5layout import Coord, LayoutWriter, Var, index_coord
 
 from .spec import OUTPUTS, StudyError, StudySpec
 

@@ -19,7 +19,9 @@ with ``xr.open_datatree(path, engine="h5netcdf")``:
   measures the choice).
 
 A layout is a table of ``Coord`` and ``Var`` specs, so a module adds a dataset
-by adding one row (name, dims, units, description).
+by adding one row (name, dims, units, description). Physics-free: the
+tables themselves live with their files (``fem.plate_file``,
+``pipelines.results_file``, ...).
 """
 
 from __future__ import annotations
@@ -30,17 +32,11 @@ from typing import Any, Sequence
 import h5py
 import numpy as np
 
-from common.quantities import LOAD_UNITS
-
 COMPRESS_ABOVE_BYTES = 64 * 1024
 CHUNK_BYTES = 1 << 20
 COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 
 STRING = h5py.string_dtype()
-
-# Units of the six DOFs [ux, uy, uz, rx, ry, rz] of a reference point and of the loads there.
-DOF_UNITS = ("m", "m", "m", "rad", "rad", "rad")
-RECEPTANCE_UNITS = "m/N, m/(N m), rad/N or rad/(N m): the output DOF's unit per the input load's unit"
 
 
 @dataclass(frozen=True)
