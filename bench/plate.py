@@ -179,7 +179,7 @@ def direct_vs_modal(name: str) -> dict:
     m = res.model
     w = 2 * np.pi * res.frequency_hz
     t0 = time.perf_counter()
-    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes.omega, res.modes.shapes, progress=True)
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes, progress=True)
     t_direct = time.perf_counter() - t0
     t0 = time.perf_counter()
     Hm = modal_frf(w, res.modes.omega, res.modes.shapes[m.mount_dofs], res.damping, res.residual, res.residual2)

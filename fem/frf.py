@@ -29,6 +29,7 @@ Harmonic convention ``x(t) = Re{X e^{i w t}}``; arrays are ``[frequency, out, in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -36,6 +37,9 @@ import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
 from .solvers import ShiftInvert, SingularStiffness, one_blas_thread
+
+if TYPE_CHECKING:
+    from .modal import Modes
 
 SHIFT = -((2.0 * np.pi * 1.0) ** 2)
 """Shift-invert point sigma [rad^2/s^2] (-(2 pi 1 Hz)^2): K - sigma M is positive definite also for a free plate."""
@@ -187,15 +191,9 @@ def residual_terms(
     return G0, 0.5 * (Gres + Gres.T), 0.5 * (Gres2 + Gres2.T)
 
 
-def modal_frf(
-    omega: np.ndarray,
-    omega_n: np.ndarray,
-    phi_out: np.ndarray,
-    damping: Damping,
-    residual: np.ndarray | None = None,
-    residual2: np.ndarray | None = None,
-    phi_in: np.ndarray | None = None,
-) -> np.ndarray:
+def modal_frf(omega: np.ndarray, omega_n: np.ndarray, phi_out: np.ndarray, damping: Damping,
+              residual: np.ndarray | None = None, residual2: np.ndarray | None = None,
+              phi_in: np.ndarray | None = None) -> np.ndarray:
     """Receptance ``H[f, out, in]`` (complex128) by modal superposition.
 
     ``omega`` [F] rad/s, ``omega_n`` [m] rad/s, ``phi_out`` [n_out, m] (``phi_in``
@@ -221,24 +219,16 @@ def modal_frf(
     return H
 
 
-def direct_frf(
-    K: sp.spmatrix,
-    M: sp.spmatrix,
-    dofs: np.ndarray,
-    omega: np.ndarray,
-    damping: Damping,
-    modes_omega: np.ndarray | None = None,
-    modes_shapes: np.ndarray | None = None,
-    progress: bool = False,
-) -> np.ndarray:
+def direct_frf(K: sp.spmatrix, M: sp.spmatrix, dofs: np.ndarray, omega: np.ndarray, damping: Damping,
+               modes: Modes | None = None, progress: bool = False) -> np.ndarray:
     """Reference receptance ``H[f, dofs, dofs]`` from ``(K + i w C - w^2 M) u = f``.
 
     One sparse LU per frequency (a reference method, deliberately simple).
-    For ``modal_ratio`` damping the retained modes (``modes_omega`` [m] rad/s,
-    ``modes_shapes`` [ndof, m]) define ``C = U diag(c) U^T`` (``U = M Phi``); the
-    low-rank term is handled by the Woodbury identity around one real sparse LU
-    of ``K - w^2 M`` per frequency, so no dense ``C`` is formed (the grid must
-    not hit an undamped natural frequency exactly).
+    For ``modal_ratio`` damping the retained ``modes`` (`fem.modal.Modes`:
+    ``omega`` [m] rad/s, ``shapes`` [ndof, m]) define ``C = U diag(c) U^T``
+    (``U = M Phi``); the low-rank term is handled by the Woodbury identity
+    around one real sparse LU of ``K - w^2 M`` per frequency, so no dense ``C``
+    is formed (the grid must not hit an undamped natural frequency exactly).
     """
     K = sp.csc_matrix(K)
     M = sp.csc_matrix(M)
@@ -248,11 +238,11 @@ def direct_frf(
     rhs[dofs, np.arange(nd)] = 1.0
     H = np.empty((len(omega), nd, nd), dtype=complex)
     if damping.model == "modal_ratio":
-        if modes_omega is None or modes_shapes is None:
+        if modes is None:
             raise ValueError("direct_frf with modal_ratio damping needs the retained modes")
-        damped = (modes_omega > 0) & (damping.value > 0)  # rigid-body modes carry no damping
-        Ub_dense = np.asarray(M @ modes_shapes[:, damped])  # n x m
-        c = 2.0 * damping.value * modes_omega[damped]  # modal damping coefficients
+        damped = (modes.omega > 0) & (damping.value > 0)  # rigid-body modes carry no damping
+        Ub_dense = np.asarray(M @ modes.shapes[:, damped])  # n x m
+        c = 2.0 * damping.value * modes.omega[damped]  # modal damping coefficients
     with one_blas_thread():  # many small BLAS calls inside SuperLU (fem.solvers)
         for k, w in enumerate(tqdm(omega, desc="direct FRF", disable=not progress, unit="freq")):
             if damping.model == "loss_factor":

@@ -31,7 +31,6 @@ import numpy as np
 import cmg
 from cmg.mounted import mount_embedding
 from common.dofs import point_labels
-from common.quantities import ACCEL_LABELS, LOAD_LABELS  # noqa: F401  (old import path)
 from common.rotations import rotation_y
 from coupling import Assembly, Connection, Substructure
 from coupling.frames import frame_transformation

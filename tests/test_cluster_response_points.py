@@ -26,7 +26,7 @@ def test_transfer_receptance_matches_direct_harmonic_solve(plate):
     m = b.model
     nm = 6 * 4
     assert b.response.H_pm.shape == (b.frequency_hz.size, 18, nm)
-    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, 2 * np.pi * SPOT_HZ, b.damping, b.modes.omega, b.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, 2 * np.pi * SPOT_HZ, b.damping, b.modes)
     k = np.searchsorted(b.frequency_hz, SPOT_HZ)
     for block, direct in ((b.response.H_pm, Hd[:, nm:, :nm]), (b.response.H_pp, Hd[:, nm:, nm:])):
         err = np.abs(block[k] - direct).max() / np.abs(direct).max()

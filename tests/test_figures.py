@@ -6,9 +6,10 @@ import pytest
 
 import cmg
 from common import plotting as ps
+from common.quantities import LOAD_LABELS
 from fem.plate_file import read_plate
 from pipelines import couple_report as report
-from pipelines.cmg_plate import LOAD_LABELS, transfers
+from pipelines.cmg_plate import transfers
 
 
 def test_zero_by_symmetry_rule():

@@ -68,7 +68,7 @@ def test_free_receptance_equals_direct_solve_on_the_singular_system(free_build, 
     d = m.mount_dofs
     damping = b.damping if model == "modal_ratio" else type(b.damping)("loss_factor", 0.02)
     w = 2 * np.pi * SPOT_HZ
-    Hd = direct_frf(m.Kr, m.Mr, d, w, damping, b.modes.omega, b.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, d, w, damping, b.modes)
     Hm = modal_frf(w, b.modes.omega, b.mount_shapes, damping, b.residual, b.residual2)
     Hnorelief = modal_frf(w, b.modes.omega, b.mount_shapes, damping, None, None)
     diag = np.einsum("fii->fi", Hm) / np.einsum("fii->fi", Hd) - 1
@@ -88,7 +88,7 @@ def test_singular_static_solves_raise(free_build):
         static_solutions(m.Kr, m.mount_dofs)
     with pytest.raises(SingularStiffness):
         direct_frf(m.Kr, m.Mr, m.mount_dofs, np.array([0.0]), free_build.damping,
-                   free_build.modes.omega, free_build.modes.shapes)
+                   free_build.modes)
     # an exactly singular K (a zero row) is caught too
     K = sp.diags([2.0, 1.0, 0.0]).tocsc()
     with pytest.raises(SingularStiffness):
@@ -161,7 +161,6 @@ def test_couple_runs_on_a_free_plate(tmp_path, free_build, capsys):
     rc = couple.main(["--plate", str(path), "--out", str(tmp_path / "c"), "--quiet", "--no-plots",
                       "--angles", "0,90", "--sweep", "100:6000:100"])
     assert rc == 0, capsys.readouterr().err
-    import pipelines.results_file as rf  # noqa: F401
     with h5py.File(tmp_path / "c" / "results.h5") as f:
         load = f["flexible/reaction_load_fundamental"][()]
         assert np.all(np.isfinite(load)) and np.abs(load).max() > 0

@@ -22,7 +22,7 @@ def test_modal_plus_residual_matches_direct_solve(model):
     m = res.model
     d = m.mount_dofs
     w = 2 * np.pi * SPOT_HZ
-    Hd = direct_frf(m.Kr, m.Mr, d, w, res.damping, res.modes.omega, res.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, d, w, res.damping, res.modes)
     phi = res.modes.shapes[d]
     Hm = modal_frf(w, res.modes.omega, phi, res.damping, res.residual, res.residual2)
     H1 = modal_frf(w, res.modes.omega, phi, res.damping, res.residual)
@@ -46,7 +46,7 @@ def test_receptance_is_reciprocal_and_passive():
     res = build(_coarse())
     m = res.model
     w = 2 * np.pi * SPOT_HZ[1:]
-    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes.omega, res.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes)
     asym = np.abs(Hd - Hd.transpose(0, 2, 1)).max() / np.abs(Hd).max()
     assert asym < 1e-9
     # passive: Re(i w H) positive semi-definite for a damped structure
@@ -80,7 +80,7 @@ def test_two_mounts_cross_terms_square_and_circle():
     assert np.abs(cross).max() > 1e-3 * np.abs(res.H).max()
     np.testing.assert_allclose(res.H, res.H.transpose(0, 2, 1), rtol=0, atol=1e-12 * np.abs(res.H).max())
     w = 2 * np.pi * np.array([0.0, 150.0, 300.0])
-    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes.omega, res.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes)
     Hm = modal_frf(w, res.modes.omega, res.modes.shapes[m.mount_dofs], res.damping, res.residual, res.residual2)
     assert np.abs(Hm - Hd).max() / np.abs(Hd).max() < 1e-4
     xy = m.basis.doflocs[:, m.reduction.mount_nodes[1]]

@@ -55,7 +55,7 @@ def test_node_mount_equals_nodal_solves_of_the_bare_plate(node_builds, tmp_path)
         assert mine[k] == pytest.approx(G[k], rel=1e-9), k
     m = b.model
     w = 2 * np.pi * np.array([100.0, 250.0])
-    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, b.damping, b.modes.omega, b.modes.shapes)
+    Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, b.damping, b.modes)
     Hm = modal_frf(w, b.modes.omega, b.mount_shapes, b.damping, b.residual, b.residual2)
     assert np.abs(Hm - Hd).max() / np.abs(Hd).max() < 1e-5
     assert any(n.startswith("warning:") and "ln(1/h)" in n for n in b.notes)
