@@ -48,8 +48,12 @@ class Reduction:
     footprints: list[Footprint] | None = None  # as tied: a node mount's centre moved onto its node
 
     def reduce(self, A: sp.spmatrix) -> sp.csr_matrix:
-        """``T^T A T`` (sparse)."""
-        return (self.T.T @ A @ self.T).tocsr()
+        """``T^T A T`` (sparse CSR, sorted indices)."""
+        if getattr(self, "_Tt", None) is None:
+            self._Tt = self.T.T.tocsr()
+        R = (self._Tt @ (sp.csr_matrix(A) @ self.T)).tocsr()
+        R.sort_indices()
+        return R
 
     @property
     def mount_dofs(self) -> np.ndarray:
@@ -162,54 +166,75 @@ def build_reduction(
         slaved[inside] = k
         mount_nodes.append(inside)
 
-    rows, cols, vals = [], [], []
-    col = 0
-
-    def add(r: int, c: int, v: float) -> None:
-        rows.append(r)
-        cols.append(c)
-        vals.append(v)
-
-    for node in range(N):
-        if slaved[node] >= 0:
-            continue
-        for pair, cons in (((U, V), uv_c.get(node, [])), ((RX, RY), rot_c.get(node, []))):
-            if any(fixed[f, node] for f in pair):
-                continue
-            d = _free_direction(cons)
-            if d is True:
-                for f in pair:
-                    add(f * N + node, col, 1.0)
-                    col += 1
-            elif d is not None:
-                add(pair[0] * N + node, col, float(d[0]))
-                add(pair[1] * N + node, col, float(d[1]))
-                col += 1
-        if not fixed[W, node]:
-            add(W * N + node, col, 1.0)
-            col += 1
-
+    rows, cols, vals, col = _free_columns(N, fixed, slaved >= 0, uv_c, rot_c)
     mount_index = []
     labels: list[str] = []
     for k, fp in enumerate(footprints):
         cols_k = np.arange(col, col + 6)
         S = rigid_spider(xy[:, mount_nodes[k]], fp.center, thickness)
-        for i, node in enumerate(mount_nodes[k]):
-            for f in range(5):
-                for j in range(6):
-                    if S[i, f, j] != 0.0:
-                        add(f * N + node, int(cols_k[j]), float(S[i, f, j]))
+        i, f, j = np.nonzero(S)
+        rows.append(f * N + mount_nodes[k][i])
+        cols.append(cols_k[j])
+        vals.append(S[i, f, j])
         mount_index.append(cols_k)
         labels.extend(fp.labels())
         col += 6
 
-    T = sp.coo_matrix((vals, (rows, cols)), shape=(5 * N, col)).tocsr()
+    T = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(5 * N, col)).tocsr()
     for k, fp in enumerate(footprints):  # a node mount's drilling rotation: the in-plane rotation at its node
         if fp.shape == "node":
             node = int(mount_nodes[k][0])
             T, removed = tie_drilling(T, drilling_functional(mesh, basis, node), N, int(mount_index[k][5]), {node})
             mount_index = [np.where(ix > removed, ix - 1, ix) for ix in mount_index]
     return Reduction(T=T, mount_index=mount_index, mount_nodes=mount_nodes, labels=labels, footprints=footprints)
+
+
+def _free_columns(N: int, fixed: np.ndarray, slaved: np.ndarray, uv_c: dict[int, list[np.ndarray]],
+                  rot_c: dict[int, list[np.ndarray]]) -> tuple[list, list, list, int]:
+    """Columns of ``T`` for the plate DOFs that stay free: ``(rows, cols, values, number of columns)``.
+
+    Node by node (node order), per node the (u, v) pair, then (rx, ry), then w; a
+    pair with constraint vectors (hard simple support) keeps its free direction
+    as one column. ``rows``, ``cols``, ``values``: lists of one array each (the
+    mount columns are appended to them).
+    """
+    # per node and DOF group (uv, rot, w): the number of columns and the unit directions
+    n_cols = np.zeros((N, 3), dtype=np.int64)
+    n_cols[:, 0] = np.where(fixed[U] | fixed[V], 0, 2)
+    n_cols[:, 1] = np.where(fixed[RX] | fixed[RY], 0, 2)
+    n_cols[:, 2] = np.where(fixed[W], 0, 1)
+    n_cols[slaved] = 0
+    direction: dict[tuple[int, int], np.ndarray] = {}
+    for g, cons in ((0, uv_c), (1, rot_c)):
+        for node, c in cons.items():
+            if n_cols[node, g] == 0:
+                continue
+            d = _free_direction(c)
+            if d is None:
+                n_cols[node, g] = 0
+            elif d is not True:
+                n_cols[node, g] = 1
+                direction[node, g] = d
+    start = np.concatenate([[0], np.cumsum(n_cols.ravel())])[:-1].reshape(N, 3)
+    pairs = ((U, V), (RX, RY))
+    rows, cols, vals = [], [], []
+    nodes = np.arange(N)
+    for g in range(2):
+        both = n_cols[:, g] == 2
+        for k, f in enumerate(pairs[g]):
+            rows.append(f * N + nodes[both])
+            cols.append(start[both, g] + k)
+            vals.append(np.ones(both.sum()))
+        for (node, gg), d in direction.items():
+            if gg == g:
+                rows.append(np.array([pairs[g][0] * N + node, pairs[g][1] * N + node]))
+                cols.append(np.array([start[node, g]] * 2))
+                vals.append(np.asarray(d[:2], dtype=float))
+    w = n_cols[:, 2] == 1
+    rows.append(W * N + nodes[w])
+    cols.append(start[w, 2])
+    vals.append(np.ones(w.sum()))
+    return [np.concatenate(rows)], [np.concatenate(cols)], [np.concatenate(vals)], int(n_cols.sum())
 
 
 def _node_on_material(mesh: Mesh, xy: np.ndarray, fp: Footprint, k: int, tol: float) -> Footprint:

@@ -108,8 +108,28 @@ def _check_orientation(pb: _PointBasis) -> None:
         )
 
 
-def element_matrices(mesh: Mesh, laminate: Laminate) -> tuple[np.ndarray, np.ndarray]:
-    """Element stiffness and mass matrices, each [E, 45, 45] (N/m, kg; field-major DOFs)."""
+# generalized strains [eps_xx, eps_yy, gam_xy, kap_xx, kap_yy, kap_xy] as sums of d(field)/d(x_d):
+# STRAIN[i, f, d] = coefficient of d(field f)/d(x, y)[d] in strain i (module docstring kinematics)
+STRAIN = np.zeros((6, 5, 2))
+STRAIN[0, U, 0] = STRAIN[1, V, 1] = STRAIN[2, U, 1] = STRAIN[2, V, 0] = 1.0
+STRAIN[3, RY, 0] = STRAIN[5, RY, 1] = 1.0
+STRAIN[4, RX, 1] = STRAIN[5, RX, 0] = -1.0
+SHEAR_FIELDS = (W, RX, RY)
+
+Blocks = dict[tuple[int, int], np.ndarray]
+"""Element matrices by field pair: ``{(f, h): [E, 9, 9]}`` for ``f <= h``, only the pairs that are not zero."""
+
+
+def element_blocks(mesh: Mesh, laminate: Laminate) -> tuple[Blocks, Blocks]:
+    """Element stiffness and mass matrices (N/m, kg; field-major DOFs) as field-pair blocks.
+
+    The stiffness is ``sum_{d, d'} C[f, h, d, d'] G_dd'`` (membrane, coupling and
+    bending: ``C`` the ABD matrix seen from the field gradients, ``G_dd'`` the
+    Gauss sums of basis-gradient products) plus the MITC9 shear term on the
+    ``(w, rx, ry)`` fields. Pairs whose laminate terms are exactly zero (the
+    membrane-bending blocks of a symmetric laminate: ``B = 0``, ``I1 = 0``)
+    are left out, and so are their entries in the global matrices.
+    """
     A, Bc, D = laminate.abd()
     As = laminate.shear()
     I0, I1, I2 = laminate.inertias()
@@ -118,25 +138,18 @@ def element_matrices(mesh: Mesh, laminate: Laminate) -> tuple[np.ndarray, np.nda
     rs, wq = _gauss_points()
     gp = _PointBasis(mesh, rs, wq)
     _check_orientation(gp)
-    nel, ng = gp.dx.shape
-    dphi_x = gp.grad[:, 0].transpose(1, 2, 0)  # [E, G, 9]
-    dphi_y = gp.grad[:, 1].transpose(1, 2, 0)
-    phi = gp.phi.transpose(1, 2, 0)
+    ng = gp.dx.shape[1]
+    grad = np.ascontiguousarray(gp.grad.transpose(1, 2, 3, 0))  # [2, E, G, 9]
+    wgrad_T = (grad * gp.dx[None, :, :, None]).transpose(0, 1, 3, 2)  # [2, E, 9, G]
+    G = np.stack([np.stack([wgrad_T[d] @ grad[k] for k in range(2)]) for d in range(2)])  # [2, 2, E, 9, 9]
+    C = np.einsum("ifd,ij,jhk->fhdk", STRAIN, ABD, STRAIN)  # [5, 5, 2, 2]
+    K: Blocks = {}
+    for f in range(5):
+        for h in range(f, 5):
+            if np.any(C[f, h]):
+                K[f, h] = np.tensordot(C[f, h], G, axes=([0, 1], [0, 1]))
 
-    # membrane + bending generalized strains [E, G, 6, 5, 9]
-    Bmb = np.zeros((nel, ng, 6, 5, NNODE))
-    Bmb[:, :, 0, U] = dphi_x
-    Bmb[:, :, 1, V] = dphi_y
-    Bmb[:, :, 2, U] = dphi_y
-    Bmb[:, :, 2, V] = dphi_x
-    Bmb[:, :, 3, RY] = dphi_x
-    Bmb[:, :, 4, RX] = -dphi_y
-    Bmb[:, :, 5, RY] = dphi_y
-    Bmb[:, :, 5, RX] = -dphi_x
-    Bmb = Bmb.reshape(nel, ng, 6, NDOF)
-    K = np.einsum("egia,ij,egjb,eg->eab", Bmb, ABD, Bmb, gp.dx, optimize=True)
-
-    # MITC9 assumed transverse shear
+    # MITC9 assumed transverse shear on (w, rx, ry)
     ties_r = np.vstack([np.repeat(TIE2, 3), np.tile(GAUSS3, 2)])  # e_r: r in TIE2, s in GAUSS3
     ties_s = ties_r[::-1].copy()  # e_s: r in GAUSS3, s in TIE2
     er_t = _PointBasis(mesh, ties_r).covariant_shear(0)  # [E, 6, 45]
@@ -146,22 +159,44 @@ def element_matrices(mesh: Mesh, laminate: Laminate) -> tuple[np.ndarray, np.nda
     # ties_r ordering: index a*3 + b with a over TIE2 (r), b over GAUSS3 (s)
     # ties_s ordering: index a*3 + b with a over TIE2 (s), b over GAUSS3 (r) -> reorder to (r, s)
     Ls = np.einsum("gab->gba", Ls.reshape(ng, 3, 2)).reshape(ng, 6)
-    e_cov = np.stack(
-        [np.einsum("gt,eta->ega", Lr, er_t), np.einsum("gt,eta->ega", Ls, es_t)], axis=2
-    )  # [E, G, 2, 45]
+    cols = np.concatenate([np.arange(f * NNODE, (f + 1) * NNODE) for f in SHEAR_FIELDS])
+    e_cov = np.stack([Lr @ er_t[:, :, cols], Ls @ es_t[:, :, cols]], axis=2)  # [E, G, 2, 27]
     Jinv_T = np.linalg.inv(gp.J.transpose(2, 3, 0, 1)).transpose(0, 1, 3, 2)  # [E, G, 2, 2]
-    Bs = np.einsum("egij,egja->egia", Jinv_T, e_cov)
-    K += np.einsum("egia,ij,egjb,eg->eab", Bs, As, Bs, gp.dx, optimize=True)
+    Bs = (Jinv_T @ e_cov).reshape(-1, 2 * ng, len(cols))  # [E, 2 G, 27]
+    AsBs = ((As @ Jinv_T) @ e_cov) * gp.dx[:, :, None, None]
+    Ks = Bs.transpose(0, 2, 1) @ AsBs.reshape(Bs.shape)  # [E, 27, 27]
+    for i, f in enumerate(SHEAR_FIELDS):
+        for j, h in enumerate(SHEAR_FIELDS[i:], start=i):
+            block = Ks[:, i * NNODE:(i + 1) * NNODE, j * NNODE:(j + 1) * NNODE]
+            K[f, h] = K[f, h] + block if (f, h) in K else block.copy()
+    for f in range(5):  # exactly symmetric diagonal blocks
+        K[f, f] = 0.5 * (K[f, f] + K[f, f].transpose(0, 2, 1))
 
     # consistent mass with rotary inertia and membrane-rotation coupling I1
-    m = np.zeros((5, 5))
-    m[U, U] = m[V, V] = m[W, W] = I0
-    m[RX, RX] = m[RY, RY] = I2
-    m[U, RY] = m[RY, U] = I1
-    m[V, RX] = m[RX, V] = -I1
-    NN = np.einsum("egi,egj,eg->eij", phi, phi, gp.dx)
-    M = np.einsum("fh,eij->efihj", m, NN).reshape(nel, NDOF, NDOF)
+    phi = np.ascontiguousarray(gp.phi.transpose(1, 2, 0))  # [E, G, 9]
+    NN = (phi * gp.dx[:, :, None]).transpose(0, 2, 1) @ phi
+    NN = 0.5 * (NN + NN.transpose(0, 2, 1))
+    M: Blocks = {(U, U): I0 * NN, (V, V): I0 * NN, (W, W): I0 * NN, (RX, RX): I2 * NN, (RY, RY): I2 * NN}
+    if I1 != 0.0:
+        M[U, RY] = I1 * NN
+        M[V, RX] = -I1 * NN
     return K, M
+
+
+def element_matrices(mesh: Mesh, laminate: Laminate) -> tuple[np.ndarray, np.ndarray]:
+    """Element stiffness and mass matrices, each [E, 45, 45] (N/m, kg; field-major DOFs), from `element_blocks`."""
+    return tuple(dense_blocks(b) for b in element_blocks(mesh, laminate))
+
+
+def dense_blocks(blocks: Blocks) -> np.ndarray:
+    """Field-pair blocks (upper triangle) to full element matrices [E, 45, 45]."""
+    nel = next(iter(blocks.values())).shape[0]
+    out = np.zeros((nel, 5, NNODE, 5, NNODE))
+    for (f, h), b in blocks.items():
+        out[:, f, :, h, :] = b
+        if h != f:
+            out[:, h, :, f, :] = b.transpose(0, 2, 1)
+    return out.reshape(nel, NDOF, NDOF)
 
 
 def global_dofs(basis: Basis) -> np.ndarray:

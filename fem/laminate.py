@@ -21,6 +21,8 @@ import numpy as np
 
 SANDWICH = "sandwich"
 CORRECTION = "correction_factor"
+CANCELLED = 1e-12
+"""A coupling term (B, I1) below this share of the sum of its layer terms' magnitudes is rounding: exactly 0."""
 
 
 @dataclass(frozen=True)
@@ -152,16 +154,25 @@ class Laminate:
         return z - 0.5 * self.thickness
 
     def abd(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Membrane A (N/m), coupling B (N), bending D (N m), each 3x3."""
+        """Membrane A (N/m), coupling B (N), bending D (N m), each 3x3.
+
+        B is a sum of layer terms that cancel for a symmetric stack; entries
+        below `CANCELLED` times the sum of their terms' magnitudes are rounding
+        and are set to exactly zero, so a symmetric laminate has no membrane-bending
+        coupling at all (nor half a stiffness matrix of round-off entries).
+        """
         z = self.interfaces()
         A = np.zeros((3, 3))
         B = np.zeros((3, 3))
+        B_terms = np.zeros((3, 3))
         D = np.zeros((3, 3))
         for k, layer in enumerate(self.layers):
             Q = layer.reduced_stiffness()
             A += Q * (z[k + 1] - z[k])
             B += Q * (z[k + 1] ** 2 - z[k] ** 2) / 2.0
+            B_terms += np.abs(Q * (z[k + 1] ** 2 - z[k] ** 2) / 2.0)
             D += Q * (z[k + 1] ** 3 - z[k] ** 3) / 3.0
+        B[np.abs(B) <= CANCELLED * B_terms] = 0.0
         return A, B, D
 
     def shear(self) -> np.ndarray:
@@ -175,13 +186,16 @@ class Laminate:
         )
 
     def inertias(self) -> tuple[float, float, float]:
-        """Mass moments I0 (kg/m^2), I1 (kg/m), I2 (kg) about the mid-plane."""
+        """Mass moments I0 (kg/m^2), I1 (kg/m), I2 (kg) about the mid-plane (I1 of a symmetric stack exactly 0, as B)."""
         z = self.interfaces()
-        I0 = I1 = I2 = 0.0
+        I0 = I1 = I1_terms = I2 = 0.0
         for k, layer in enumerate(self.layers):
             I0 += layer.rho * (z[k + 1] - z[k])
             I1 += layer.rho * (z[k + 1] ** 2 - z[k] ** 2) / 2.0
+            I1_terms += abs(layer.rho * (z[k + 1] ** 2 - z[k] ** 2) / 2.0)
             I2 += layer.rho * (z[k + 1] ** 3 - z[k] ** 3) / 3.0
+        if abs(I1) <= CANCELLED * I1_terms:
+            I1 = 0.0
         return float(I0), float(I1), float(I2)
 
     def summary(self) -> dict:

@@ -117,20 +117,31 @@ def rigid_spider(xy: np.ndarray, center: tuple[float, float], h: float) -> np.nd
 
 
 def points_in_quads(points: np.ndarray, corners: np.ndarray, tol: float) -> np.ndarray:
-    """Mask [S] of points [2, S] inside any convex quad of ``corners`` [2, 4, E] (within ``tol`` m)."""
+    """Mask [S] of points [2, S] inside any convex quad of ``corners`` [2, 4, E] (within ``tol`` m).
+
+    Only the (point, quad) pairs whose bounding boxes overlap are tested: the
+    points sorted by x, each quad takes the points in its x-range (searchsorted),
+    then those in its y-range.
+    """
     inside = np.zeros(points.shape[1], dtype=bool)
-    lo, hi = corners.min(axis=1), corners.max(axis=1)  # [2, E]
-    near = np.flatnonzero(np.all((lo[:, :, None] - tol <= points.max(axis=1)[:, None, None])
-                                 & (hi[:, :, None] + tol >= points.min(axis=1)[:, None, None]), axis=(0, 2)))
-    for chunk in np.array_split(near, max(1, len(near) // 256)):
-        if not len(chunk):
-            continue
-        c = corners[:, :, chunk]  # [2, 4, C]
+    lo, hi = corners.min(axis=1) - tol, corners.max(axis=1) + tol  # [2, E]
+    order = np.argsort(points[0], kind="stable")
+    xs = points[0, order]
+    first, last = np.searchsorted(xs, lo[0], "left"), np.searchsorted(xs, hi[0], "right")
+    quads = np.flatnonzero(last > first)
+    for chunk in np.array_split(quads, max(1, int((last - first)[quads].sum()) // 2_000_000 + 1)):
+        counts = (last - first)[chunk]
+        q = np.repeat(chunk, counts)  # candidate pairs: quad q, point s
+        s = order[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(first[chunk], counts)]
+        y = points[1, s]
+        keep = (y >= lo[1, q]) & (y <= hi[1, q])
+        q, s = q[keep], s[keep]
+        c = corners[:, :, q]  # [2, 4, pairs]
         e = np.roll(c, -1, axis=1) - c  # edge vectors
-        L = np.hypot(e[0], e[1])  # [4, C]
-        d = points[:, None, None, :] - c[:, :, :, None]  # [2, 4, C, S]
-        cross = (e[0][:, :, None] * d[1] - e[1][:, :, None] * d[0]) / L[:, :, None]  # signed distance to each edge
-        inside |= np.any(np.all(cross >= -tol, axis=0) | np.all(cross <= tol, axis=0), axis=0)  # either orientation
+        d = points[:, None, s] - c
+        cross = (e[0] * d[1] - e[1] * d[0]) / np.hypot(e[0], e[1])  # signed distance to each edge
+        ok = np.all(cross >= -tol, axis=0) | np.all(cross <= tol, axis=0)  # either orientation
+        inside[s[ok]] = True
     return inside
 
 

@@ -17,12 +17,19 @@ three:
   with ``dofs`` fixed, from the same factor by a rank-``len(dofs)``
   correction: ``x = S^-1 g - X (X_b)^-1 (S^-1 g)_b`` with ``X = S^-1 E_b``.
 
-Backends (`SPDFactor`): ``"cholmod"``, sparse supernodal Cholesky (CHOLMOD,
-through the ``cholespy`` wheel, extra ``fast``), or ``"superlu"``, SciPy's
-SuperLU in symmetric mode (minimum-degree ordering of ``A + A^T``, diagonal
-pivots: an SPD matrix needs no pivoting), used when cholespy is not
-installed. ``"auto"`` picks the backend named by the environment variable
-``CMGPLATE_SOLVER`` if set, else the first available.
+Backends (`SPDFactor`), in the order ``"auto"`` tries them:
+
+1. ``"pardiso"``: Intel MKL PARDISO, sparse Cholesky with nested-dissection
+   ordering and MKL's optimized BLAS (`fem.pardiso`; extra ``pardiso``, the
+   ~230 MB ``mkl`` wheel).
+2. ``"cholmod"``: supernodal Cholesky (CHOLMOD, through the ``cholespy``
+   wheel, extra ``fast``; that wheel bundles the reference BLAS).
+3. ``"superlu"``: SciPy's SuperLU in symmetric mode (minimum-degree ordering
+   of ``A + A^T``, diagonal pivots: an SPD matrix needs no pivoting), always
+   available.
+
+``"auto"`` picks the backend named by the environment variable
+``CMGPLATE_SOLVER`` if set, else the first installed one.
 
 Sparse factorizations, triangular solves and ARPACK make many small BLAS
 calls; with OpenBLAS threads on a busy 2-core machine these spin against
@@ -44,7 +51,9 @@ try:  # optional: pip install cmgplate[fast]
 except ImportError:  # pragma: no cover - depends on the environment
     cholespy = None
 
-BACKENDS = ("auto", "cholmod", "superlu")
+from . import pardiso
+
+BACKENDS = ("auto", "pardiso", "cholmod", "superlu")
 
 
 def one_blas_thread() -> threadpool_limits:
@@ -58,7 +67,7 @@ class SingularStiffness(ValueError):
 
 def available_backends() -> list[str]:
     """Backends installed here, fastest first."""
-    return (["cholmod"] if cholespy is not None else []) + ["superlu"]
+    return (["pardiso"] if pardiso.available() else []) + (["cholmod"] if cholespy is not None else []) + ["superlu"]
 
 
 class SPDFactor:
@@ -77,10 +86,14 @@ class SPDFactor:
                 raise ValueError(f"environment variable CMGPLATE_SOLVER must be one of {BACKENDS[1:]}, got {backend!r}")
         if backend == "cholmod" and cholespy is None:
             raise ValueError("solver backend 'cholmod' needs the cholespy package (pip install cmgplate[fast])")
+        if backend == "pardiso" and not pardiso.available():
+            raise ValueError("solver backend 'pardiso' needs Intel MKL (pip install cmgplate[pardiso])")
         A = sp.csc_matrix(A)
         self.n = A.shape[0]
         self.backend = backend
-        if backend == "cholmod":
+        if backend == "pardiso":
+            self._pardiso = pardiso.PardisoCholesky(A)
+        elif backend == "cholmod":
             A.sort_indices()
             try:
                 self._chol = cholespy.CholeskySolverD(
@@ -98,6 +111,8 @@ class SPDFactor:
         b = np.ascontiguousarray(b, dtype=np.float64)
         if self.backend == "superlu":
             return self._lu.solve(b)
+        if self.backend == "pardiso":
+            return self._pardiso.solve(b)
         x = np.empty_like(b)
         self._chol.solve(b, x)
         return x

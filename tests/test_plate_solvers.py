@@ -70,3 +70,23 @@ def test_singular_stiffness_raises(small_model):
 def test_bad_backend():
     with pytest.raises(ValueError, match="backend"):
         SPDFactor(sp.eye(3).tocsc(), "mumps")
+
+
+@pytest.mark.skipif("pardiso" not in available_backends(), reason="MKL not installed")
+def test_pardiso_refuses_indefinite_matrix():
+    A = sp.diags([2.0, -1.0, 3.0]).tocsc()
+    with pytest.raises(np.linalg.LinAlgError, match="PARDISO"):
+        SPDFactor(A, "pardiso")
+
+
+def test_backend_order_and_environment(monkeypatch):
+    """"auto" takes the first installed backend (pardiso, cholmod, superlu), or the one CMGPLATE_SOLVER names."""
+    order = available_backends()
+    assert order[-1] == "superlu" and order == [b for b in ("pardiso", "cholmod", "superlu") if b in order]
+    A = sp.diags([2.0, 1.0, 3.0]).tocsc()
+    assert SPDFactor(A).backend == order[0]
+    monkeypatch.setenv("CMGPLATE_SOLVER", "superlu")
+    assert SPDFactor(A).backend == "superlu"
+    monkeypatch.setenv("CMGPLATE_SOLVER", "mumps")
+    with pytest.raises(ValueError, match="CMGPLATE_SOLVER"):
+        SPDFactor(A)
