@@ -11,7 +11,8 @@ Public API (imported lazily, so ``import fem.plate_file`` stays light):
 - receptances: `Damping`, `modal_frf` (modal + residual), `direct_frf` (direct
   harmonic solve, the reference), `fem.frf`; `reference_receptance` at the
   response points (`fem.response_points`);
-- modes: `normal_modes` -> `Modes` (``omega [n]``, ``shapes [ndof, n]``), `fem.modal`;
+- modes: `normal_modes` -> `Modes` (``omega [n]``, ``shapes [ndof, n]``: column k is mode k, the
+  order of every mode-shape array, plate file included), `fem.modal`;
 - parts of the model: `Footprint` (`fem.mounts`), `Laminate`, `Layer` (`fem.laminate`);
 - companion files: `write_modes_vtu`, `write_summary_png` (`fem.export`).
 """

@@ -106,8 +106,8 @@ class CraigBampton:
 
     @cached_property
     def free_modes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Free-interface natural frequencies [n] rad/s and mass-normalized shapes [n, n] of the CB model
-        (a free plate's rigid-body modes first, at 0 rad/s)."""
+        """Free-interface natural frequencies [n] rad/s and mass-normalized shapes [n, n] (column k = mode k)
+        of the CB model (a free plate's rigid-body modes first, at 0 rad/s)."""
         lam, phi = sla.eigh(self.stiffness, self.mass)
         r = count_rigid(lam)  # a free plate: its rigid-body modes (counted by size) at exactly 0, undamped
         lam[:r] = 0.0
