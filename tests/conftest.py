@@ -11,6 +11,8 @@ import os
 import pytest
 from threadpoolctl import threadpool_limits
 
+from _shared import shared_file
+
 from fem.build import build
 from fem.config import PlateConfig
 from fem.plate_file import write_plate
@@ -22,9 +24,25 @@ COARSE_PLATE = ["mesh.element_size=0.1", "mesh.edge_size=0.025", "frequency.step
                 "output.vtu=false", "output.png=false"]
 
 
+# Modules whose module-scoped fixture builds a plate, runs a CLI or a simulation: their tests run on one
+# xdist worker (``--dist loadgroup``) so that the fixture is built once; every other test is load-balanced.
+ONE_WORKER_MODULES = {
+    "test_plate_convergence", "test_fuzz_cli", "test_plate_pipeline", "test_plate_free", "test_plate_mounts",
+    "test_study", "test_validate_model", "test_couple_cli", "test_cluster_cli", "test_files_xarray",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.path.stem
+        if module in ONE_WORKER_MODULES:
+            item.add_marker(pytest.mark.xdist_group(module))
+
+
 @pytest.fixture(scope="session")
 def coarse_plate_file(tmp_path_factory):
-    """A coarse default-geometry plate file (0-300 Hz at 5 Hz), built once per test session."""
-    path = tmp_path_factory.mktemp("coarse_plate") / "plate.h5"
-    write_plate(path, build(PlateConfig.load(overrides=COARSE_PLATE)))
-    return path
+    """A coarse default-geometry plate file (0-300 Hz at 5 Hz), built once per test run (shared by the workers)."""
+    def make(folder):
+        return write_plate(folder / "plate.h5", build(PlateConfig.load(overrides=COARSE_PLATE)))
+
+    return shared_file(tmp_path_factory, "coarse_plate", make)
