@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from common.background import ForkedCall
+
 from . import mesh as meshes
 from .config import ConfigError, PlateConfig
 from .craig_bampton import CraigBampton
@@ -100,11 +102,41 @@ def craig_bampton(model: PlateModel, cutoff_hz: float, min_modes: int,
     fixed-boundary operator of the same factor, and ``K_bb = Phi_c^T K Phi_c``,
     whose null space is the rigid-body motion, has that round-off projected out.
     """
-    b = model.mount_dofs
     si = shift_invert if shift_invert is not None else ShiftInvert(model.Kr, model.Mr, SHIFT)
+    parts = fixed_interface_parts(si, model.mount_dofs, cutoff_hz, min_modes, X0, rigid_at_mounts is not None)
+    return finish_craig_bampton(parts, rigid_at_mounts)
+
+
+@dataclass
+class FixedInterfaceParts:
+    """The Craig-Bampton blocks before a free plate's rigid-body projection (``free``: which constraint modes)."""
+
+    free: bool
+    K_bb: np.ndarray
+    M_bb: np.ndarray
+    M_bq: np.ndarray
+    omega_q: np.ndarray
+
+
+def fixed_interface_parts(si: ShiftInvert, b: np.ndarray, cutoff_hz: float, min_modes: int,
+                          X0: np.ndarray | None = None, free: bool | None = None) -> FixedInterfaceParts:
+    """Constraint modes, fixed-interface modes and the blocks they give (`craig_bampton`).
+
+    ``free``: True for a plate with rigid-body freedom (constraint modes with the
+    boundary fixed), False for a supported one (from ``X0``, solved here if not
+    given), None to decide here: supported when the static solve converges.
+    Needs no free-interface result, so it can run beside the free eigen solve.
+    """
     M = si.M
-    if rigid_at_mounts is None:
-        X0 = si.static_solutions(b) if X0 is None else X0
+    if free is None or not free:
+        try:
+            X0 = si.static_solutions(b) if X0 is None else X0
+            free = False
+        except SingularStiffness:
+            if free is False:
+                raise
+            free = True
+    if not free:
         Kbb = np.linalg.inv(X0[b])
         Kbb = 0.5 * (Kbb + Kbb.T)
         Phi_c = X0 @ Kbb
@@ -112,13 +144,20 @@ def craig_bampton(model: PlateModel, cutoff_hz: float, min_modes: int,
     else:
         Phi_c = _constraint_modes(si, b)
         Kbb = Phi_c.T @ (si.K @ Phi_c)
-        Q, _ = np.linalg.qr(rigid_at_mounts)
-        P = np.eye(len(b)) - Q @ Q.T
-        Kbb = P @ (0.5 * (Kbb + Kbb.T)) @ P
     Mbb = Phi_c.T @ (M @ Phi_c)
-    fixed = normal_modes(model.Kr, M, cutoff_hz=cutoff_hz, min_modes=min_modes, shift_invert=si, fixed_dofs=b)
+    fixed = normal_modes(si.K, M, cutoff_hz=cutoff_hz, min_modes=min_modes, shift_invert=si, fixed_dofs=b)
     Mbq = Phi_c.T @ (M @ fixed.shapes)
-    return CraigBampton(0.5 * (Kbb + Kbb.T), 0.5 * (Mbb + Mbb.T), Mbq, fixed.omega)
+    return FixedInterfaceParts(free, Kbb, Mbb, Mbq, fixed.omega)
+
+
+def finish_craig_bampton(parts: FixedInterfaceParts, rigid_at_mounts: np.ndarray | None) -> CraigBampton:
+    """The `CraigBampton` model; a free plate's ``K_bb`` with its rigid-body round-off projected out."""
+    Kbb = parts.K_bb
+    if rigid_at_mounts is not None:
+        Q, _ = np.linalg.qr(rigid_at_mounts)
+        P = np.eye(len(Kbb)) - Q @ Q.T
+        Kbb = P @ (0.5 * (Kbb + Kbb.T)) @ P
+    return CraigBampton(0.5 * (Kbb + Kbb.T), 0.5 * (parts.M_bb + parts.M_bb.T), parts.M_bq, parts.omega_q)
 
 
 def _constraint_modes(si: ShiftInvert, b: np.ndarray, rtol: float = 1e-12, max_steps: int = 30) -> np.ndarray:
@@ -180,9 +219,25 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
     si = ShiftInvert(model.Kr, model.Mr, SHIFT)  # the one factorization of the build
     t["factorization"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
     cutoff = config.cutoff_hz()
     min_modes = config.modes.min_modes
+    # the Craig-Bampton constraint and fixed-interface modes need no free-plate result: a forked child
+    # computes them from the same factorization while this process solves the free modes and the FRF
+    cb_job = ForkedCall(fixed_interface_parts, si, model.mount_dofs, cutoff, min_modes) if mounts else None
+    try:
+        return _modes_frf_cb(config, model, si, cb_job, mounts, points, t, notes, node_h)
+    except BaseException:
+        if cb_job is not None:
+            cb_job.cancel()
+        raise
+
+
+def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, cb_job: ForkedCall | None, mounts: list,
+                  points: list, t: dict[str, float], notes: list[str], node_h: dict[str, float]) -> PlateBuild:
+    """The steps after the factorization: free modes, mount FRF, response points, then the Craig-Bampton result."""
+    cutoff = config.cutoff_hz()
+    min_modes = config.modes.min_modes
+    t0 = time.perf_counter()
     modes = normal_modes(model.Kr, model.Mr, cutoff_hz=cutoff, min_modes=min_modes, shift_invert=si)
     membrane = membrane_energy_fraction(model.K, model.reduction.T @ modes.shapes, model.n_nodes)
     kinds = mode_kinds(modes.n_rigid, membrane)
@@ -200,7 +255,7 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
         notes.append(f"the grid ends at {freq[-1]:g} Hz: frequency.step_hz does not divide the range up to "
                      f"frequency.stop_hz = {config.frequency.stop_hz:g} Hz")
     damping = config.make_damping()
-    if not mounts:
+    if cb_job is None:
         notes.append("no mounts: modes only (no FRF, no Craig-Bampton model); couple needs a plate with a mount")
         return PlateBuild(config, model, damping, modes, kinds, membrane, None, None, None, None, None,
                           freq, None, None, notes, t, None, node_h)
@@ -223,8 +278,14 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
     t["frf"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    cb = craig_bampton(model, cutoff, min_modes, si, None if r else X0,
-                       modes.shapes[model.mount_dofs, :r] if r else None)
-    t["craig_bampton"] = time.perf_counter() - t0
+    try:
+        parts = cb_job.result()
+    except SingularStiffness:  # the child found the supports singular: decided again below with r known
+        parts = None
+    if parts is None or parts.free != bool(r):  # the child's static-solve test disagrees with the modes: redo
+        parts = fixed_interface_parts(si, model.mount_dofs, cutoff, min_modes, None if r else X0, bool(r))
+    cb = finish_craig_bampton(parts, modes.shapes[model.mount_dofs, :r] if r else None)
+    t["craig_bampton"] = cb_job.seconds  # its own time (in parallel with eigen and FRF when forked)
+    t["craig_bampton_wait"] = time.perf_counter() - t0
     return PlateBuild(config, model, damping, modes, kinds, membrane, phi_m, None if r else G0, G0,
                       Gres, Gres2, freq, H, cb, notes, t, response, node_h)

@@ -94,12 +94,14 @@ def canonical_basis(shapes: np.ndarray, M: sp.spmatrix, eigenvalues: np.ndarray,
             groups[-1].append(i)
         else:
             groups.append([i])
-    out = shapes.copy()
-    MR = M @ reference_vectors(n, max((len(g) for g in groups), default=1))
+    k_max = max((len(g) for g in groups), default=1)
+    C_all = (M @ reference_vectors(n, k_max)).T @ shapes  # [k_max, m]: (M R)^T Phi, one product for all groups
+    rotation = np.eye(m)
     for g in groups:
-        C = shapes[:, g].T @ MR[:, : len(g)]  # [k, k]
+        C = C_all[: len(g), g].T  # [k, k] = Phi_g^T M R_k
         U, _, Vt = np.linalg.svd(C)
-        out[:, g] = shapes[:, g] @ (U @ Vt)  # polar factor: Phi^T M R becomes symmetric positive definite
+        rotation[np.ix_(g, g)] = U @ Vt  # polar factor: Phi^T M R becomes symmetric positive definite
+    out = shapes @ rotation
     return out
 
 
