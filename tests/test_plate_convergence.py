@@ -9,6 +9,7 @@ import pytest
 
 from fem.build import make_mesh
 from fem.config import PlateConfig
+from fem.constraints import build_reduction
 from fem.laminate import ahsp
 from fem.mesh import rectangle
 from fem.modal import normal_modes
@@ -106,8 +107,10 @@ def test_single_node_mount_does_not_converge_but_footprint_does(uniform_models, 
     receptance keeps growing by a roughly constant amount per halving of h, while the footprint's
     increments shrink geometrically."""
     point = []
-    for mesh, _ in uniform_models:
-        bare = PlateModel.build(mesh, ahsp(), {k: "clamped" for k in mesh.boundaries})
+    for mesh, pm in uniform_models:
+        # the same assembled K, M (they do not depend on the mounts), only clamped edges and no footprint
+        red = build_reduction(mesh, pm.basis, pm.edges, [], pm.laminate.thickness)
+        bare = PlateModel(mesh, pm.basis, pm.laminate, pm.edges, [], pm.K, pm.M, red, red.reduce(pm.K), red.reduce(pm.M))
         node = int(np.argmin(np.hypot(*(bare.basis.doflocs - np.array([[0.5], [0.25]])))))
         full = 2 * bare.n_nodes + node  # w DOF of the centre node
         col = bare.reduction.T[full].indices[0]
