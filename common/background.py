@@ -27,7 +27,19 @@ def fork_available() -> bool:
     return hasattr(os, "fork") and os.environ.get(SERIAL_ENV, "").strip() not in ("1", "true", "yes")
 
 
+def _die_with_parent() -> None:
+    """Linux: the child gets SIGKILL when the parent dies (a killed run leaves no writer behind)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
 def _child(conn, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
+    _die_with_parent()
     t0 = time.perf_counter()
     try:
         out = (True, fn(*args, **kwargs), time.perf_counter() - t0)

@@ -41,6 +41,7 @@ def summary_figure(build, n_modes: int = 6):
     which is marked.
     """
     import matplotlib.tri as mtri
+    from matplotlib.ticker import MaxNLocator
 
     from common import plotting as ps
 
@@ -52,40 +53,52 @@ def summary_figure(build, n_modes: int = 6):
     shapes = model.expand(build.modes.shapes[:, r:r + n_modes])  # [N, 5, n]
     n = min(n_modes, shapes.shape[2])
     span = np.ptp(xy, axis=0)
+    # fixed layout in inches (no gridspec, no colour-bar space stealing): 2 x 3 mode panels, each with a
+    # colour bar at its right, and the receptance panel below
     pw = 3.6
     ph = max(1.2, min(3.2, pw * span[1] / span[0]))
-    fig, axes = ps.panels(3, 3, (pw, ph), left=0.6, right=0.75, wspace=1.0, hspace=0.6, bottom=0.5,
-                          title="plate modes (w, mass-normalized) and driving-point receptance at the mount reference point")
+    left, right, top, bottom, gap_x, gap_y, cb_w, cb_pad = 0.6, 0.75, 0.75, 0.5, 1.0, 0.6, 0.12, 0.08
+    frf_h = ph
+    width = left + right + 3 * pw + 2 * gap_x
+    height = top + bottom + 3 * ph + 2 * gap_y
+    plt = ps.pyplot()
+    fig = plt.figure(figsize=(width, height))
+    fig.suptitle("plate modes (w, mass-normalized) and driving-point receptance at the mount reference point",
+                 y=1 - 0.12 / height, va="top", fontsize=10)
+
+    def box(x0: float, y0: float, w: float, h: float) -> list[float]:  # inches from the top left -> figure fraction
+        return [x0 / width, 1 - (y0 + h) / height, w / width, h / height]
+
     cmap = "RdBu_r"
-    gs = axes[0, 0].get_gridspec()  # before the colour bars split the panels
     for k in range(n):
-        ax = axes[k // 3, k % 3]
+        row, col = divmod(k, 3)
+        x0, y0 = left + col * (pw + gap_x), top + row * (ph + gap_y)
+        ax = fig.add_axes(box(x0, y0, pw - cb_w - cb_pad, ph))
         w = shapes[:, 2, k]
         norm = ps.diverging_norm(w)
         cs = ax.tricontourf(tri, w, levels=np.linspace(norm.vmin, norm.vmax, 22), cmap=cmap, norm=norm)
         for fp in model.footprints:
-            x0, x1, y0, y1 = fp.bounds()
+            x0f, x1f, y0f, y1f = fp.bounds()
             if fp.shape == "square":
-                ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=0.8)
+                ax.plot([x0f, x1f, x1f, x0f, x0f], [y0f, y0f, y1f, y1f, y0f], "k-", lw=0.8)
             else:
                 t = np.linspace(0, 2 * np.pi, 100)
                 ax.plot(fp.center[0] + fp.half * np.cos(t), fp.center[1] + fp.half * np.sin(t), "k-", lw=0.8)
-        ax.set_aspect("equal", adjustable="box")
+        ax.set_aspect("equal", adjustable="box", anchor="W")
         ax.grid(False)
+        ax.xaxis.set_major_locator(MaxNLocator(3))
+        ax.yaxis.set_major_locator(MaxNLocator(3))
         ax.set_title(f"mode {r + k + 1}: {build.modes.frequency_hz[r + k]:.1f} Hz")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        cb = fig.colorbar(cs, ax=ax, fraction=0.05, pad=0.02, ticks=[norm.vmin, 0.0, norm.vmax])
+        ax.set_xlabel("x [m]", labelpad=1)
+        ax.set_ylabel("y [m]", labelpad=1)
+        cax = fig.add_axes(box(x0 + pw - cb_w, y0, cb_w, ph))
+        cb = fig.colorbar(cs, cax=cax, ticks=[norm.vmin, 0.0, norm.vmax])
         cb.ax.set_yticklabels([f"{norm.vmin:.2g}", "0", f"{norm.vmax:.2g}"])
         cb.ax.tick_params(labelsize=7)
-        cb.set_label("w [m/sqrt(kg)]", fontsize=7)
-    for k in range(n, 6):
-        axes[k // 3, k % 3].set_visible(False)
-    for ax in axes[2]:
-        ax.remove()
+        cb.set_label("w [m/sqrt(kg)]", fontsize=7, labelpad=1)
     if build.mount_shapes is None:  # a plate without mounts: modes only
         return fig
-    ax = fig.add_subplot(gs[2, :])
+    ax = fig.add_axes(box(left, top + 2 * (ph + gap_y), width - left - right, frf_h))
     f = np.asarray(build.frequency_hz, dtype=float)
     f1 = float(build.modes.frequency_hz[r]) if len(build.modes.frequency_hz) > r else np.inf
     f_lo = f[f > 0][0] if np.any(f > 0) else 1.0

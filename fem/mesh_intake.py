@@ -27,7 +27,6 @@ from typing import Callable
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 #: cell types accepted, with their corner count and order
 CELL_TYPES = {"quad": (4, 1), "quad8": (4, 2), "quad9": (4, 2), "triangle": (3, 1), "triangle6": (3, 2)}
@@ -147,6 +146,8 @@ def _merge_duplicates(points: np.ndarray, cells: list[np.ndarray]) -> tuple[np.n
     length = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
     h = np.median(length[length > 0]) if (length > 0).any() else 1.0
     tol = MERGE_TOLERANCE * h
+    from scipy.spatial import cKDTree  # here, not at import: 0.2 s that the built-in rectangle never needs
+
     pairs = cKDTree(points[used]).query_pairs(tol, output_type="ndarray")
     n = len(used)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else \
@@ -193,6 +194,8 @@ def _conformity(points: np.ndarray, corner_cells: list[np.ndarray], kinds: list[
     bnd = uniq[count == 1]
     if len(bnd):
         bnodes = np.unique(bnd)
+        from scipy.spatial import cKDTree
+
         tree = cKDTree(points[bnodes])
         blen = np.linalg.norm(points[bnd[:, 0]] - points[bnd[:, 1]], axis=1)
         local = np.full(len(points), np.inf)

@@ -17,6 +17,7 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 from tqdm import tqdm
 
 from common import resources
+from common.background import ForkedCall
 from common.outputs import OutputError, OutputSet, fault_point, guarded_main
 from fem.build import build
 from fem.config import ConfigError, PlateConfig
@@ -149,20 +150,31 @@ def main(argv: list[str] | None = None) -> int:
             fault_point("computed")
             wall = dict(result.timings)
             out = args.out
-            t0 = time.perf_counter()
-            bar.set_postfix_str(steps[1])
-            write_plate(oset.path(out.name), result)
-            wall["write_h5"] = time.perf_counter() - t0
-            bar.update()
-            extras = [("vtu", "write VTU", write_modes_vtu, f"{out.stem}_modes.vtu"),
-                      ("png", "write PNG", write_summary_png, f"{out.stem}_summary.png")]
-            for key, step, writer, name in extras:
-                if getattr(cfg.output, key):
+            # the PNG (the slowest writer: matplotlib) in a forked child while this process writes the rest
+            png_job = ForkedCall(write_summary_png, oset.path(f"{out.stem}_summary.png"), result) \
+                if cfg.output.png else None
+            try:
+                t0 = time.perf_counter()
+                bar.set_postfix_str(steps[1])
+                write_plate(oset.path(out.name), result)
+                wall["write_h5"] = time.perf_counter() - t0
+                bar.update()
+                if cfg.output.vtu:
                     t0 = time.perf_counter()
-                    bar.set_postfix_str(step)
-                    writer(oset.path(name), result)
-                    wall[f"write_{key}"] = time.perf_counter() - t0
+                    bar.set_postfix_str("write VTU")
+                    write_modes_vtu(oset.path(f"{out.stem}_modes.vtu"), result)
+                    wall["write_vtu"] = time.perf_counter() - t0
                     bar.update()
+                if png_job is not None:
+                    t0 = time.perf_counter()
+                    bar.set_postfix_str("write PNG")
+                    png_job.result()
+                    wall["write_png"] = png_job.seconds  # its own time, beside the writers above
+                    wall["write_png_wait"] = time.perf_counter() - t0
+                    bar.update()
+            finally:
+                if png_job is not None:
+                    png_job.cancel()  # stops it only if still running (after an error above)
             bar.close()
             oset.publish()
     except (ArpackError, ArpackNoConvergence) as exc:
