@@ -2,9 +2,10 @@
 
 Times the whole default coupled analysis (12 gimbal angles x 4800 frequencies,
 flexible and rigid: load and acceleration transfers, fundamentals, no
-plotting or file output) done by the project (``pipelines.cmg_plate`` on the
-``coupling`` engine) against the same analysis done with the common script
-recipe: stack all substructure receptances block-diagonally, form the full
+plotting or file output) three ways in one run, on the same data: the
+project's closed form (``pipelines.cmg_receptance``, what ``couple`` uses),
+the previous path (``method="engine"``: ``CMGOnBase`` on the generic
+``coupling`` engine), and the common script recipe: stack all substructure receptances block-diagonally, form the full
 coupled receptance ``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with
 ``np.linalg.pinv`` (vectorized over frequency, as in pyFBS examples) for every
 gimbal angle, then read the interface forces and the mount response off it.
@@ -28,9 +29,9 @@ import cmg  # noqa: E402
 from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa: E402
 
 
-def project_analysis(params, theta, freq, H, W, H_spin):
-    tr = transfers(params, theta, freq, H)
-    fund = harmonic_response(params, theta, np.array([W]), H_spin)
+def project_analysis(params, theta, freq, H, W, H_spin, method="closed_form"):
+    tr = transfers(params, theta, freq, H, method=method)
+    fund = harmonic_response(params, theta, np.array([W]), H_spin, method=method)
     return tr, fund
 
 
@@ -75,7 +76,7 @@ def pinv_recipe(params, theta, freq, H, W, H_spin):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=3, help="runs of each method (best taken; the recipe runs once)")
     args = p.parse_args()
     if args.plate.is_file():
         from fem.plate_file import read_plate
@@ -98,7 +99,7 @@ def main() -> None:
     H = H_all[f_all > 0][:, :6, :6]
     W = params.spin_rad_s
     H_spin = rec([W / (2 * np.pi)])[:, :6, :6]
-    print(f"machine: {machine()}; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
+    print(f"machine: {machine()} at the start; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
 
     def best(fn):
         ts, cs = [], []
@@ -110,22 +111,37 @@ def main() -> None:
         return min(ts), min(cs), r
 
     t_proj, c_proj, (tr, fund) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin))
+    t_eng, c_eng, (tr_e, fund_e) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin, "engine"))
+    args.repeat, repeat = 1, args.repeat
     t_pinv, c_pinv, ref = best(lambda: pinv_recipe(params, theta, freq, H, W, H_spin))
     lf, af, lr = ref["grid"]
 
     def rel(a, b):
         return float(np.max(np.abs(a - b).max(axis=(-1, -2)) / np.abs(b).max(axis=(-1, -2))))
 
-    print(f"\n{'method':<46s} {'wall [s]':>9s} {'ratio':>7s} {'CPU [s]':>9s} {'ratio':>7s}")
-    print(f"{'project (coupling engine, only what is asked)':<46s} {t_proj:9.3f} {1.0:7.2f} {c_proj:9.3f} {1.0:7.2f}")
-    print(f"{'full coupled matrix, np.linalg.pinv per angle':<46s} {t_pinv:9.3f} {t_pinv / t_proj:7.2f} "
-          f"{c_pinv:9.3f} {c_pinv / c_proj:7.2f}")
-    print(f"(best of {args.repeat}; CPU = process time of all threads; {load()} at the end)")
-    print("\nagreement (max over angles/frequencies of the per-sample error relative to the largest entry):")
-    print(f"  flexible load transfer {rel(tr.flexible_load, lf):.1e}, accel transfer {rel(tr.flexible_accel, af):.1e}, "
-          f"rigid load transfer {rel(tr.rigid_load, lr):.1e}")
+    def whole(a, b):
+        return float(np.abs(a - b).max() / np.abs(b).max())
+
+    print(f"\n{'method':<50s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
+    for name, t, c in (("closed form (pipelines.cmg_receptance, used by couple)", t_proj, c_proj),
+                       ("previous: CMGOnBase on the coupling engine", t_eng, c_eng),
+                       ("full coupled matrix, np.linalg.pinv per angle", t_pinv, c_pinv)):
+        print(f"{name:<50s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
+    print(f"(best of {repeat}, the recipe once; x = time / closed form's; CPU = process time of all threads; "
+          f"{load()} at the end)")
+    print("\nclosed form vs previous path (max |difference| / max |previous| over the whole array):")
+    for k in ("flexible_load", "flexible_accel", "rigid_load"):
+        print(f"  transfers {k}: {whole(getattr(tr, k), getattr(tr_e, k)):.1e}")
+    for k in ("flexible_load", "flexible_accel", "rigid_load", "traditional_accel"):
+        print(f"  fundamental {k}: {whole(getattr(fund, k), getattr(fund_e, k)):.1e}")
+    print("\nagreement with the pinv recipe (max over angles/frequencies of the per-sample error relative to the "
+          "largest entry), closed form / previous path:")
+    for name, a, key in (("flexible load transfer", lf, "flexible_load"), ("accel transfer", af, "flexible_accel"),
+                         ("rigid load transfer", lr, "rigid_load")):
+        print(f"  {name} {rel(getattr(tr, key), a):.1e} / {rel(getattr(tr_e, key), a):.1e}")
     fl = ref["fund"][0][:, 0] @ cmg.imbalance_load(params)
-    print(f"  fundamental flexible loads {np.abs(fund.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e}")
+    print(f"  fundamental flexible loads {np.abs(fund.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e} / "
+          f"{np.abs(fund_e.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e}")
 
 
 if __name__ == "__main__":

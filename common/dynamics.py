@@ -31,3 +31,33 @@ def dynamic_stiffness(
         if extra is not None:
             Z = Z + 1j * w * np.asarray(extra)
     return Z
+
+
+def dynamic_stiffness_entry_major(
+    omega_rad_s: ArrayLike,
+    mass: ArrayLike,
+    stiffness: ArrayLike,
+    damping: ArrayLike | None = None,
+    gyroscopic: ArrayLike | None = None,
+) -> NDArray[np.complex128]:
+    """The same ``Z`` stored entry-major, ``[n, n, F]`` complex (the layout of `coupling.batched`).
+
+    Matrices ``(n, n)``, or ``(F, n, n)`` for one matrix per sample; only the
+    entries that are nonzero in some matrix are computed (the others stay 0).
+    """
+    w = np.asarray(omega_rad_s, dtype=float)
+    mats = [np.asarray(a, dtype=float) for a in (mass, stiffness, damping, gyroscopic) if a is not None]
+    n = mats[0].shape[-1]
+    Z = np.zeros((n, n, w.size), dtype=np.complex128)
+    terms = [(-(w**2), mass), (None, stiffness)] + [(w, a) for a in (damping, gyroscopic) if a is not None]
+    for i, j in zip(*np.nonzero(np.any([np.any(m != 0, axis=tuple(range(m.ndim - 2))) for m in mats], axis=0))):
+        z = Z[i, j]
+        for factor, a in terms:
+            v = np.asarray(a, dtype=float)[..., i, j]
+            if factor is None:
+                z.real += v
+            elif factor is w:
+                z.imag += w * v
+            else:
+                z.real += factor * v
+    return Z

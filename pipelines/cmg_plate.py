@@ -17,6 +17,12 @@ Connections (see ``CMGOnBase`` for the order in which they are made):
   the plate** (or on the rigid base), plate axes, moments about the mount
   reference point.
 
+``transfers`` and ``harmonic_response`` compute this coupling in closed form
+(`pipelines.cmg_receptance`, the same equations written out for this
+topology and batched over the gimbal angles); ``method="engine"`` couples
+with ``CMGOnBase`` on the generic engine instead (the reference, also used
+wherever the closed form's condition estimate asks for the exact check).
+
 0 Hz is never analysed: the free flywheel spin axis (and the free bracket,
 before coupling) has no static receptance; grids that contain 0 Hz are used
 without it (``drop_zero``).
@@ -35,6 +41,8 @@ from common.rotations import rotation_y
 from coupling import Assembly, Connection, Substructure
 from coupling.frames import frame_transformation
 from fem.craig_bampton import FREE_INTERFACE, CraigBampton
+
+from . import cmg_receptance
 
 FLYWHEEL = ("flywheel_gimbal", "flywheel")
 MOUNT_JOINT = "mount"
@@ -182,9 +190,27 @@ class Transfers:
     rigid_load: np.ndarray
 
 
+METHODS = ("closed_form", "engine")
+
+
+def _closed_form(method: str, *args, **kwargs):
+    """The closed-form result, or None where it declines (or ``method="engine"``)."""
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method == "engine":
+        return None
+    try:
+        return cmg_receptance.couple(*args, **kwargs)
+    except cmg_receptance.FastPathDeclined:
+        return None
+
+
 def transfers(params: cmg.CMGParams, theta_rad: np.ndarray, frequency_hz: np.ndarray,
-              plate_receptance: np.ndarray) -> Transfers:
-    """Transfer functions over a grid (0 Hz must already be removed)."""
+              plate_receptance: np.ndarray, method: str = "closed_form") -> Transfers:
+    """Transfer functions over a grid (0 Hz must already be removed); ``method`` see the module docstring."""
+    fast = _closed_form(method, params, theta_rad, frequency_hz, params.spin_rad_s, plate_receptance)
+    if fast is not None:
+        return Transfers(np.asarray(frequency_hz), *fast)
     parts = cmg_substructures(params, frequency_hz, params.spin_rad_s)
     flex = CMGOnBase(params, theta_rad, parts, plate_receptance)
     rigid = CMGOnBase(params, theta_rad, parts, None)
@@ -211,21 +237,26 @@ class Harmonic:
 
 
 def harmonic_response(params: cmg.CMGParams, theta_rad: np.ndarray, spin_rad_s: np.ndarray,
-                      plate_receptance: np.ndarray) -> Harmonic:
+                      plate_receptance: np.ndarray, method: str = "closed_form") -> Harmonic:
     """Imbalance response at the spin frequency for each spin speed ``spin_rad_s`` [S] (rad/s, > 0).
 
     ``plate_receptance`` [S, 6, 6] at the spin frequencies. Results [T, S, 6].
+    ``method`` see the module docstring.
     """
     spin = np.asarray(spin_rad_s, dtype=float)
     if np.any(spin <= 0):
         raise ValueError("spin speeds must be > 0 rad/s (0 rpm has no imbalance load)")
     f = spin / (2 * np.pi)
     force = cmg.imbalance_load(params, 1.0)[None, :] * spin[:, None] ** 2  # [S, 6], frame g (load ~ W^2)
-    parts = cmg_substructures(params, f, spin)
-    load_f, disp_f = CMGOnBase(params, theta_rad, parts, plate_receptance).response(force)
-    load_r, _ = CMGOnBase(params, theta_rad, parts, None).response(force)
     w2 = spin**2
-    accel_f = -w2[:, None] * disp_f
+    fast = _closed_form(method, params, theta_rad, f, spin, plate_receptance, forces=force)
+    if fast is not None:
+        load_f, accel_f, load_r = (a[..., 0] for a in fast)
+    else:
+        parts = cmg_substructures(params, f, spin)
+        load_f, disp_f = CMGOnBase(params, theta_rad, parts, plate_receptance).response(force)
+        load_r, _ = CMGOnBase(params, theta_rad, parts, None).response(force)
+        accel_f = -w2[:, None] * disp_f
     accel_t = -w2[:, None] * np.einsum("sij,tsj->tsi", plate_receptance, load_r)
     return Harmonic(f, load_f, load_r, accel_f, accel_t)
 

@@ -1,0 +1,207 @@
+"""The CMG on the plate or on a rigid base in closed form: the fast path of `pipelines.cmg_plate`.
+
+Same substructures, connections and sign conventions as `cmg_plate.CMGOnBase`
+(which couples them with the generic engine and stays the reference), with
+the algebra of this one topology written out, so that nothing independent of
+the gimbal angle is computed per angle, and every small solve is batched
+entry-major (`coupling.batched`). Per sample (frequency, or spin speed for the
+imbalance response), with Y_I the receptance of substructure I (frame g) and
+Y_B that of the bracket at c1 and its rigid point c2 (frame 0)::
+
+    P = Y_I[g, g] + Gamma        gimbal receptance plus the joint receptance (K_j + i w C_j)^-1, frame g
+    b = Y_I[g, fw]               gimbal response per unit flywheel load (Y_I[g, fw] f for given loads f)
+    flexible: lambda1 = (Y_B[c2, c2] + H)^-1 Y_B[c2, c1]     mount load per unit load on the bracket at c1
+              Q = Y_B[c1, c1] - Y_B[c1, c2] lambda1,  Y_mc1 = H lambda1
+    rigid:    lambda1 = Y_B[c2, c2]^-1 Y_B[c2, c1],  Q = 0 (the grounded bracket does not move)
+
+and per gimbal angle, with R = blockdiag(R_y, R_y) (x_0 = R x_g)::
+
+    S  = Q + R P R^T             gimbal-joint interface flexibility, frame 0
+    nu = S^-1 R b                load of the joint on the bracket at c1, frame 0
+    mount load = lambda1 nu,  mount acceleration = -w^2 Y_mc1 nu
+
+(S = R A R^T for the engine's interface matrix A = P + R^T Q R in frame g.)
+By Rodrigues, R = a a^T + cos t (I - a a^T) + sin t S(a) with a = e_y, so
+R P R^T and R b are angle-independent terms times 1, cos, sin, cos^2,
+cos sin, sin^2: one real matrix product builds every angle's S and right-hand
+side. On the rigid base S = P does not depend on the angle (one solve per
+sample) and the mount load lambda1 R P^-1 b is three such terms.
+
+Every solve is equilibrated, ``D A D`` (for S one D per sample that scales x
+and z alike, so that it commutes with R and folds into lambda1, Y_mc1 and b).
+Each solve returns its pivot ratio, a cheap lower estimate of the condition
+number; where one exceeds `PIVOT_RATIO_LIMIT` (four orders of magnitude below
+the engine's limits) `FastPathDeclined` is raised and `cmg_plate` couples
+with the engine instead, which checks the exact condition number and names
+the ill-posed DOFs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+import cmg
+from common.dynamics import dynamic_stiffness_entry_major as dynamic_stiffness
+from common.rotations import point_transfer, skew
+from coupling import batched as bt
+
+PIVOT_RATIO_LIMIT = 1e8
+"""Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
+BLOCK_SAMPLES = 4096
+"""Angle-frequency samples per batch of interface solves (the working set stays in cache)."""
+
+
+class FastPathDeclined(Exception):
+    """A solve of the closed form is too ill-conditioned to trust without the engine's exact check."""
+
+
+def _check(estimate: NDArray, what: str) -> None:
+    if not np.all(estimate <= PIVOT_RATIO_LIMIT):
+        raise FastPathDeclined(f"{what}: condition estimate {np.nanmax(estimate):.3g} > {PIVOT_RATIO_LIMIT:g}")
+
+
+def _solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
+    """``A^-1 B`` for stacked ``A [n, m, m]``, ``B [n, m, k]`` (or entry-major when ``A.ndim == 3`` and
+    ``entry`` layout is passed in by `_solve_entry_major`); equilibrated, checked."""
+    return bt.transpose_samples(_solve_entry_major(bt.entry_major(A), bt.entry_major(B), what))
+
+
+def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
+    """``A^-1 B`` for entry-major ``A [m, m, n]``, ``B [m, k, n]``, equilibrated (``D A D``), checked."""
+    d = bt.equilibration(A)
+    X, ratio = bt.solve(A * (d[:, None] * d[None, :]), B * d[:, None])
+    _check(ratio, what)
+    X *= d[:, None]
+    return X
+
+
+def _group_scaling(*mats: NDArray) -> NDArray[np.float64]:
+    """``d [n, 6]`` equilibrating the sum of ``|mats|`` (stacked ``[n, 6, 6]``) with equal scales for x and z,
+    so that D commutes with blockdiag(R_y, R_y)."""
+    a = sum(np.abs(m.real) + np.abs(m.imag) for m in mats)
+    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
+    for i, j in ((0, 2), (3, 5)):
+        s[:, i] = s[:, j] = np.maximum(s[:, i], s[:, j])
+    s[s <= 0] = 1.0
+    return 1.0 / np.sqrt(s)
+
+
+def rotation_terms() -> tuple[NDArray, NDArray, NDArray]:
+    """``(R0, Rc, Rs)`` with blockdiag(R_y(t), R_y(t)) = R0 + cos t Rc + sin t Rs exactly (Rodrigues, a = e_y)."""
+    a = np.array([0.0, 1.0, 0.0])
+    aa = np.outer(a, a)
+    out = []
+    for m in (aa, np.eye(3) - aa, skew(a)):
+        r = np.zeros((6, 6))
+        r[:3, :3] = r[3:, 3:] = m
+        out.append(r)
+    return tuple(out)
+
+
+def _angle_coefficients(theta: NDArray) -> tuple[NDArray, NDArray]:
+    """``[1, cos, sin]`` [T, 3] and ``[1, cos, sin, cos^2, cos sin, sin^2]`` [T, 6]."""
+    c, s = np.cos(theta), np.sin(theta)
+    one = np.ones_like(c)
+    return np.stack([one, c, s], 1), np.stack([one, c, s, c * c, c * s, s * s], 1)
+
+
+def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``sum_k coef[t, k] terms[k]`` for every angle t: ``[T, *rest]`` from ``terms [K, *rest]``.
+
+    One real matrix product (real and imaginary parts side by side)."""
+    K, rest = terms.shape[0], terms.shape[1:]
+    return (coef @ terms.view(np.float64).reshape(K, -1)).view(np.complex128).reshape((coef.shape[0],) + rest)
+
+
+def _rotated(X: NDArray) -> NDArray[np.complex128]:
+    """The terms of ``R X R^T`` [6, n, 6, 6] for `_angle_coefficients`' ``[1, cos, sin, cos^2, cos sin, sin^2]``."""
+    R0, Rc, Rs = rotation_terms()
+    left = [R0 @ X, Rc @ X, Rs @ X]
+    s0, sc, ss = ([a @ R.T for R in (R0, Rc, Rs)] for a in left)
+    return np.stack([s0[0], s0[1] + sc[0], s0[2] + ss[0], sc[1], sc[2] + ss[1], ss[2]])
+
+
+def _size(a: NDArray) -> NDArray[np.float64]:
+    """Largest ``|Re| + |Im|`` of each stacked matrix ``[..., m, k]``."""
+    v = np.abs(np.ascontiguousarray(a).view(np.float64))
+    return v.reshape(a.shape[:-2] + (-1,)).max(axis=-1)
+
+
+class _CMGSide:
+    """Angle-independent parts of one set of samples (stacked ``[n, ...]``): P, b and the bracket."""
+
+    def __init__(self, params: cmg.CMGParams, omega: NDArray, spin, forces: NDArray | None):
+        n = omega.size
+        part = cmg.flywheel_gimbal_part(params, spin)
+        labels = part.dof_labels
+        fw = np.array([labels.index(f"flywheel+{d}") for d in cmg.DIRECTIONS])
+        g = np.array([labels.index(f"gimbal+{d}") for d in cmg.DIRECTIONS])
+        Z = dynamic_stiffness(omega, part.M, part.K, part.C, part.G)  # entry-major [12, 12, n]
+        E = np.zeros((Z.shape[0], 6, n), dtype=np.complex128)
+        E[g, np.arange(6)] = 1.0
+        Yg = np.ascontiguousarray(_solve_entry_major(Z.swapaxes(0, 1), E, "substructure I").transpose(2, 1, 0))
+        # Yg [n, 6, 12]: the gimbal rows of Y_I = Z^-1 (from Z^T X = E_g)
+        joint = cmg.gimbal_connection_part(params)
+        eye = np.broadcast_to(np.eye(6, dtype=np.complex128)[:, :, None], (6, 6, n))
+        Gamma = _solve_entry_major(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint")
+        self.P = Yg[:, :, g] + bt.transpose_samples(Gamma)
+        Ygf = np.ascontiguousarray(Yg[:, :, fw])
+        self.b = Ygf if forces is None else Ygf @ forces[:, :, None]
+        bracket = cmg.bracket_part(params)
+        if bracket.dof_labels != tuple(f"bracket_c1+{d}" for d in cmg.DIRECTIONS):
+            raise FastPathDeclined(f"bracket DOFs {bracket.dof_labels}")
+        Zb = dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G)
+        Y = bt.transpose_samples(_solve_entry_major(Zb, eye, "bracket"))
+        Tr = point_transfer(bracket.rigid_points["bracket_c2"])  # u_c2 = T u_c1
+        self.Y11, self.Y21, self.Y12 = Y, Tr @ Y, Y @ Tr.T
+        self.Y22 = self.Y21 @ Tr.T
+
+
+def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, plate_receptance: NDArray | None,
+           forces: NDArray | None = None, rigid: bool = True
+           ) -> tuple[NDArray | None, NDArray | None, NDArray | None]:
+    """Mount loads and accelerations of the CMG on the plate and the loads on the rigid base.
+
+    ``frequency_hz`` [n] (> 0), ``spin`` rad/s (scalar or [n]), ``plate_receptance``
+    [n, 6, 6] (None: no flexible case), ``forces`` [n, 6] flywheel loads (frame g)
+    or None for unit loads (transfers). Returns ``(flexible_load, flexible_accel,
+    rigid_load)``, each ``[T, n, 6, k]`` with ``k = 6`` (transfers) or 1.
+    Raises `FastPathDeclined` where a solve needs the engine's checks.
+    """
+    theta = np.atleast_1d(np.asarray(theta, dtype=float))
+    omega = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
+    n, T = omega.size, theta.size
+    side = _CMGSide(params, omega, spin, forces)
+    k = side.b.shape[-1]
+    c3, c6 = _angle_coefficients(theta)
+    R0, Rc, Rs = rotation_terms()
+    flex_load = flex_acc = rigid_load = None
+    if plate_receptance is not None:
+        H = np.asarray(plate_receptance, dtype=np.complex128)
+        lam1 = _solve(side.Y22 + H, side.Y21, "bracket-plate mount")
+        Q = side.Y11 - side.Y12 @ lam1
+        d = _group_scaling(side.P, Q)  # [n, 6]
+        dd = d[:, :, None] * d[:, None, :]
+        b = side.b * d[:, :, None]
+        S_terms = _rotated(side.P * dd)
+        S_terms[0] += Q * dd
+        rhs_terms = np.stack([R @ b for R in (R0, Rc, Rs)])
+        b_size = _size(b)
+        L = lam1 * d[:, None, :]  # mount load per scaled joint load [n, 6, 6]
+        A = (H @ lam1) * (-(omega**2)[:, None, None] * d[:, None, :])  # mount acceleration per scaled joint load
+        flex_load = np.empty((T, n, 6, k), dtype=np.complex128)
+        flex_acc = np.empty((T, n, 6, k), dtype=np.complex128)
+        step = max(1, BLOCK_SAMPLES // T)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
+                fs = slice(s0, min(n, s0 + step))
+                y = np.linalg.solve(_combine(c6, S_terms[:, fs]), _combine(c3, rhs_terms[:, fs]))  # = D^-1 nu
+                _check(np.nan_to_num(_size(y) / b_size[fs], nan=np.inf), "gimbal-joint interface")
+                np.matmul(L[fs], y, out=flex_load[:, fs])
+                np.matmul(A[fs], y, out=flex_acc[:, fs])
+    if rigid:
+        lam1r = _solve(side.Y22, side.Y21, "bracket on the rigid base")
+        mu = _solve(side.P, side.b, "gimbal joint on the rigid base")
+        rigid_load = _combine(c3, np.stack([lam1r @ (R @ mu) for R in (R0, Rc, Rs)]))
+    return flex_load, flex_acc, rigid_load
