@@ -79,14 +79,14 @@ def chunks_for(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
     return tuple(max(1, c) for c in chunk)
 
 
-def _create(group: h5py.Group, name: str, data: np.ndarray) -> h5py.Dataset:
+def _create(group: h5py.Group, name: str, data: np.ndarray, compression: dict | None = COMPRESSION) -> h5py.Dataset:
     data = np.asarray(data)
     if data.dtype.kind in "USO":
         return group.create_dataset(name, data=strings(data.ravel()).reshape(data.shape))
     if data.dtype == bool:
         data = data.astype(np.int8)
-    if data.nbytes > COMPRESS_ABOVE_BYTES and data.ndim >= 1:
-        return group.create_dataset(name, data=data, chunks=chunks_for(data.shape, data.dtype.itemsize), **COMPRESSION)
+    if compression and data.nbytes > COMPRESS_ABOVE_BYTES and data.ndim >= 1:
+        return group.create_dataset(name, data=data, chunks=chunks_for(data.shape, data.dtype.itemsize), **compression)
     return group.create_dataset(name, data=data)
 
 
@@ -95,10 +95,14 @@ class LayoutWriter:
 
     ``coords`` maps a dimension name to its spec and values; a coordinate is
     written into each group the first time a variable of that group uses it.
+    ``compression``: h5py filter keywords for the large datasets (default
+    `COMPRESSION`; None writes every dataset contiguous and unfiltered).
     """
 
-    def __init__(self, f: h5py.File, coords: dict[str, tuple[Coord, np.ndarray]] | None = None):
+    def __init__(self, f: h5py.File, coords: dict[str, tuple[Coord, np.ndarray]] | None = None,
+                 compression: dict | None = COMPRESSION):
         self.f = f
+        self.compression = compression
         self.coords: dict[str, tuple[Coord, np.ndarray]] = dict(coords or {})
 
     def add_coord(self, spec: Coord, values) -> None:
@@ -111,7 +115,7 @@ class LayoutWriter:
         if dim not in self.coords:
             raise KeyError(f"dimension '{dim}' has no registered coordinate (group '{group.name}')")
         spec, values = self.coords[dim]
-        ds = _create(group, dim, values)
+        ds = _create(group, dim, values, self.compression)
         ds.make_scale(dim)
         ds.attrs["units"] = spec.units
         ds.attrs["description"] = spec.description
@@ -134,7 +138,7 @@ class LayoutWriter:
         for d, n, sc in zip(spec.dims, data.shape, scales):
             if sc.shape != (n,):
                 raise ValueError(f"{spec.path}: dimension '{d}' has {sc.shape[0]} coordinates, data has {n}")
-        ds = _create(group, name, data)
+        ds = _create(group, name, data, self.compression)
         for k, sc in enumerate(scales):
             ds.dims[k].attach_scale(sc)
         ds.attrs["units"] = spec.units

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 import cmg
 from common.dynamics import dynamic_stiffness_entry_major as dynamic_stiffness
@@ -50,6 +51,8 @@ PIVOT_RATIO_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
 BLOCK_SAMPLES = 4096
 """Angle-frequency samples per batch of interface solves (the working set stays in cache)."""
+GROWTH_LIMIT = 10.0
+"""Interface samples whose elimination without row exchanges grew more than this are re-solved with LAPACK."""
 
 
 class FastPathDeclined(Exception):
@@ -104,6 +107,30 @@ def _angle_coefficients(theta: NDArray) -> tuple[NDArray, NDArray]:
     c, s = np.cos(theta), np.sin(theta)
     one = np.ones_like(c)
     return np.stack([one, c, s], 1), np.stack([one, c, s, c * c, c * s, s * s], 1)
+
+
+def _combine_entry_major(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``sum_k coef[t, k] terms[:, :, k]`` for every angle t: ``[a, b, T, n]`` from ``terms [a, b, K, n]``."""
+    a, b, K, n = terms.shape
+    real = terms.view(np.float64).reshape(a * b, K, 2 * n)
+    return np.matmul(coef, real).view(np.complex128).reshape(a, b, coef.shape[0], n)
+
+
+def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
+    """``S^-1 rhs`` entry-major ``[6, k, T, n]`` and a condition estimate ``[T, n]`` of equilibrated ``S``.
+
+    Elimination without row exchanges (`bt.solve_unpivoted`); samples whose
+    growth exceeds `GROWTH_LIMIT` are re-solved by LAPACK (partial pivoting),
+    their estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
+    """
+    y, growth, estimate = bt.solve_unpivoted(S, rhs)
+    redo = np.nonzero(growth > GROWTH_LIMIT)
+    if redo[0].size:
+        ys = np.linalg.solve(np.moveaxis(S[:, :, redo[0], redo[1]], -1, 0), np.moveaxis(rhs[:, :, redo[0], redo[1]], -1, 0))
+        y[:, :, redo[0], redo[1]] = np.moveaxis(ys, 0, -1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            estimate[redo] = np.nan_to_num(_size(ys) / _size(np.moveaxis(rhs[:, :, redo[0], redo[1]], -1, 0)), nan=np.inf)
+    return y, estimate
 
 
 def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -167,8 +194,15 @@ def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, p
     [n, 6, 6] (None: no flexible case), ``forces`` [n, 6] flywheel loads (frame g)
     or None for unit loads (transfers). Returns ``(flexible_load, flexible_accel,
     rigid_load)``, each ``[T, n, 6, k]`` with ``k = 6`` (transfers) or 1.
-    Raises `FastPathDeclined` where a solve needs the engine's checks.
+    Raises `FastPathDeclined` where a solve needs the engine's checks. Runs
+    with one BLAS thread: thousands of tiny LAPACK/BLAS calls are several
+    times slower with OpenBLAS threads, more so on a busy machine.
     """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid)
+
+
+def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid):
     theta = np.atleast_1d(np.asarray(theta, dtype=float))
     omega = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
     n, T = omega.size, theta.size
@@ -186,20 +220,21 @@ def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, p
         b = side.b * d[:, :, None]
         S_terms = _rotated(side.P * dd)
         S_terms[0] += Q * dd
-        rhs_terms = np.stack([R @ b for R in (R0, Rc, Rs)])
-        b_size = _size(b)
+        S_terms = np.ascontiguousarray(S_terms.transpose(2, 3, 0, 1))  # entry-major [6, 6, 6 terms, n]
+        rhs_terms = np.stack([R @ b for R in (R0, Rc, Rs)]).transpose(2, 3, 0, 1).copy()  # [6, k, 3, n]
         L = lam1 * d[:, None, :]  # mount load per scaled joint load [n, 6, 6]
         A = (H @ lam1) * (-(omega**2)[:, None, None] * d[:, None, :])  # mount acceleration per scaled joint load
         flex_load = np.empty((T, n, 6, k), dtype=np.complex128)
         flex_acc = np.empty((T, n, 6, k), dtype=np.complex128)
-        step = max(1, BLOCK_SAMPLES // T)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
-                fs = slice(s0, min(n, s0 + step))
-                y = np.linalg.solve(_combine(c6, S_terms[:, fs]), _combine(c3, rhs_terms[:, fs]))  # = D^-1 nu
-                _check(np.nan_to_num(_size(y) / b_size[fs], nan=np.inf), "gimbal-joint interface")
-                np.matmul(L[fs], y, out=flex_load[:, fs])
-                np.matmul(A[fs], y, out=flex_acc[:, fs])
+        step = max(1, BLOCK_SAMPLES // max(T, 1))
+        for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
+            fs = slice(s0, min(n, s0 + step))
+            y, estimate = _interface_solve(_combine_entry_major(c6, S_terms[..., fs]),
+                                           _combine_entry_major(c3, rhs_terms[..., fs]))
+            _check(estimate, "gimbal-joint interface")
+            y = bt.transpose_samples(y)  # [T, block, 6, k] = D^-1 (joint load on c1)
+            np.matmul(L[fs], y, out=flex_load[:, fs])
+            np.matmul(A[fs], y, out=flex_acc[:, fs])
     if rigid:
         lam1r = _solve(side.Y22, side.Y21, "bracket on the rigid base")
         mu = _solve(side.P, side.b, "gimbal joint on the rigid base")

@@ -45,7 +45,7 @@ from . import couple_report as report
 from . import estimate
 from . import uff
 from .cmg_plate import coupled_modes, drop_zero, harmonic_response
-from .results_file import CoupleResults, write_results
+from .results_file import COMPRESSIONS, DEFAULT_COMPRESSION, CoupleResults, write_results
 
 DEFAULT_PLATE = Path("out/plate.h5")
 DEFAULT_OUT = Path("out")
@@ -76,6 +76,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--uff", action="store_true",
                    help="also write the transfer functions at --plot-angle as UFF 58 files, one per family")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--compress", choices=sorted(COMPRESSIONS), default=DEFAULT_COMPRESSION,
+                   help=f"filter of the large datasets in results.h5 (default {DEFAULT_COMPRESSION}: fastest, "
+                        "about 103 MB on the defaults; gzip: about 72 MB, readable by every HDF5 tool, about 10x "
+                        "the write time; lzf: in between, needs h5py or a plugin)")
     p.add_argument("--allow-stale", action="store_true", help="use a plate file built by another software version")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--max-memory", metavar="SIZE", help="refuse to start if the estimated peak memory exceeds SIZE "
@@ -385,7 +389,7 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
             figures.submit(func, *fargs)
     if bar is not None:
         bar.set_postfix_str("results.h5")
-    written = [write_results(out / "results.h5", res)]
+    written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION))]
     step()
     written.append(report.write_csv(out / "table5.csv", tables["table5"]))
     written.append(report.write_csv(out / "traditional_error.csv", tables["traditional"]))

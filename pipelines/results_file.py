@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from common.files import atomic_h5
-from common.h5layout import Coord, LayoutWriter, Var, text
+from common.h5layout import COMPRESSION, Coord, LayoutWriter, Var, text
 from common.quantities import ACCEL_LABELS, ACCEL_UNITS, GIMBAL_INPUT_LABELS, LOAD_LABELS, LOAD_UNITS
 from common.version import software_version
 
@@ -68,6 +68,13 @@ VARS: dict[str, Var] = {v.path: v for v in (
     Var("flexible/damping_ratio", ("gimbal_angle", "coupled_mode"), "1",
         "damping ratios of those modes (plate damping approximated on the Craig-Bampton modes), NaN padded"),
 )}
+COMPRESSIONS: dict[str, dict | None] = {
+    "none": None,  # contiguous, unfiltered: the fastest to write and to read
+    "lzf": {"compression": "lzf", "shuffle": True},  # fast filter shipped with h5py (other HDF5 tools need a plugin)
+    "gzip": COMPRESSION,  # gzip level 1 + shuffle: readable by every HDF5 tool, the smallest, the slowest
+}
+"""``write_results`` filters of the large datasets (``--compress``; sizes and times in docs/files.md)."""
+DEFAULT_COMPRESSION = "none"
 SPEED_KEY = "speed_sweep/rpm"  # CoupleResults.datasets key of the sweep speeds, stored as the coordinate speed_sweep/speed
 
 
@@ -82,8 +89,11 @@ class CoupleResults:
     attrs: dict[str, str]
 
 
-def write_results(path: str | Path, res: CoupleResults) -> Path:
-    """Atomic write of the results file (layout ``VARS``/``COORDS``, docs/files.md)."""
+def write_results(path: str | Path, res: CoupleResults, compression: str = DEFAULT_COMPRESSION) -> Path:
+    """Atomic write of the results file (layout ``VARS``/``COORDS``, docs/files.md); ``compression`` a key of
+    `COMPRESSIONS`."""
+    if compression not in COMPRESSIONS:
+        raise ValueError(f"compression: expected one of {', '.join(COMPRESSIONS)}, got {compression!r}")
     unknown = sorted(set(res.datasets) - set(VARS) - {SPEED_KEY})
     if unknown:
         raise KeyError(f"results datasets without a layout entry in pipelines.results_file.VARS: {unknown}")
@@ -103,7 +113,7 @@ def write_results(path: str | Path, res: CoupleResults) -> Path:
         f.attrs["harmonic_convention"] = "x(t) = Re{X exp(i w t)}"
         for k, v in res.attrs.items():
             f.attrs[k] = v
-        w = LayoutWriter(f, {k: (c, np.asarray(values[k])) for k, c in COORDS.items()})
+        w = LayoutWriter(f, {k: (c, np.asarray(values[k])) for k, c in COORDS.items()}, COMPRESSIONS[compression])
         w.coord_in("/", "gimbal_angle")
         w.coord_in("/", "frequency")
         if SPEED_KEY in res.datasets:

@@ -48,6 +48,22 @@ def test_batched_solve_equals_lapack_dense_sparse_and_singular():
     assert ratio[7] > 1e15 and np.all(ratio[:7] < 1e12)
 
 
+def test_unpivoted_solve_flags_and_the_interface_solve_redoes_samples_that_need_row_exchanges():
+    rng = np.random.default_rng(5)
+    n = 300
+    A = rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6)) + 4 * np.eye(6)
+    A[5, 0, 0] = 0.0  # no elimination without a row exchange
+    A[6, 0, 0] = 1e-9  # a tiny first pivot: huge growth
+    B = rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6))
+    ref = np.linalg.solve(A, B)
+    X, growth, _ = bt.solve_unpivoted(bt.entry_major(A), bt.entry_major(B))
+    ok = growth <= cmg_receptance.GROWTH_LIMIT
+    assert not ok[5] and not ok[6] and ok.sum() >= n - 10
+    assert rel(bt.transpose_samples(X)[ok], ref[ok]) < 1e-13
+    y, estimate = cmg_receptance._interface_solve(bt.entry_major(A)[:, :, None], bt.entry_major(B)[:, :, None])
+    assert rel(bt.transpose_samples(y)[0], ref) < 1e-13 and np.all(np.isfinite(estimate))
+
+
 def test_entry_major_dynamic_stiffness_equals_the_stacked_formula():
     rng = np.random.default_rng(1)
     M, K, C = (rng.standard_normal((5, 5)) for _ in range(3))
@@ -134,3 +150,21 @@ def test_ill_conditioned_solves_go_to_the_engine(plate, monkeypatch):
     with pytest.raises(ValueError, match="method"):
         transfers(p, theta, f, H, method="pinv")
 
+
+@pytest.mark.parametrize("compression, h5_filter", [("none", None), ("lzf", "lzf"), ("gzip", "gzip")])
+def test_results_file_compression_round_trip(tmp_path, compression, h5_filter):
+    import h5py
+
+    from pipelines.results_file import CoupleResults, read_results, write_results
+
+    rng = np.random.default_rng(0)
+    big = rng.standard_normal((2, 400, 6, 6)) + 1j * rng.standard_normal((2, 400, 6, 6))  # above the 64 kB threshold
+    res = CoupleResults(np.array([0.0, 90.0]), 6000.0, np.linspace(1, 300, 400),
+                        {"flexible/load_transfer": big, "rigid/reaction_load_fundamental": big[:, 0, :, 0]}, {})
+    path = write_results(tmp_path / "r.h5", res, compression)
+    with h5py.File(path) as f:
+        assert f["flexible/load_transfer"].compression == h5_filter
+    back = read_results(path)
+    assert np.array_equal(back.datasets["flexible/load_transfer"], big)
+    with pytest.raises(ValueError, match="compression"):
+        write_results(tmp_path / "x.h5", res, "zstd")
