@@ -15,6 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar, Mapping
 
+from common.files import read_toml
+
 __all__ = [
     "Flywheel",
     "Bearings",
@@ -203,13 +205,7 @@ class CMGParams:
     def from_toml(cls, path: str | Path) -> "CMGParams":
         """Load a TOML file; keys it does not give take the defaults."""
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"CMG parameter file {p}: invalid TOML: {exc}") from exc
-        except (OSError, UnicodeDecodeError) as exc:  # a folder, missing, unreadable or binary
-            raise ValueError(f"--cmg '{p}': cannot read it as a CMG parameter TOML file "
-                             f"({getattr(exc, 'strerror', None) or exc}); give a TOML file with keys as in cmg/defaults.toml") from None
+        data, _ = read_toml(p, "--cmg", hint="give a TOML file with keys as in cmg/defaults.toml")
         return cls._from_nested(data, base=cls.default(), source=str(p))
 
     @classmethod

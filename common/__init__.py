@@ -2,7 +2,7 @@
 
 - `common.dofs`: DOF directions and their units, ``"point+DIR"`` labels, DOF specs.
 - `common.rotations`: R_x, R_y, R_z (batched), blockdiag(R, R), skew, rigid point transfer.
-- `common.files`: atomic file writing (text, HDF5, any writer), SHA-256 of a file.
+- `common.files`: atomic file writing (text, HDF5, any writer), TOML input files, SHA-256 of a file.
 - `common.version`: the software version written into output files.
 - `common.h5layout`: the xarray-openable HDF5 writer (named dimensions, coordinates, units), imported on use.
 - `common.cli`: ``--set key=value`` values, angle lists, the exit-code-2 error exit.
@@ -10,7 +10,7 @@
 
 from .cli import EXIT_BAD_INPUT, exit_bad_input, parse_angles, parse_overrides, parse_value
 from .dofs import DIRECTIONS, DOF_UNITS, DofSpec, LabelError, check_unique, expand_spec, parse_label, point_labels
-from .files import atomic_h5, atomic_text, atomic_write, file_sha256
+from .files import atomic_h5, atomic_text, atomic_write, file_sha256, read_toml
 from .rotations import block_rotation, point_transfer, rotation_x, rotation_y, rotation_z, skew
 from .version import software_version
 
@@ -34,6 +34,7 @@ __all__ = [
     "parse_value",
     "point_labels",
     "point_transfer",
+    "read_toml",
     "rotation_x",
     "rotation_y",
     "rotation_z",

@@ -1,12 +1,13 @@
-"""Atomic file output (temporary file in the target folder, then rename) and file digests."""
+"""Atomic file output (temporary file in the target folder, then rename), TOML input files, file digests."""
 
 from __future__ import annotations
 
 import hashlib
 import os
 import tempfile
+import tomllib
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 
 def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
@@ -60,3 +61,25 @@ def file_sha256(path: str | Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def read_toml(path: str | Path, what: str, error: type[Exception] = ValueError, hint: str = "") -> tuple[dict[str, Any], str]:
+    """Parse the TOML file ``path``; returns ``(data, text)``.
+
+    ``what`` names the file in the messages (e.g. ``"--cluster"``, ``"study file"``); a missing,
+    unreadable or binary file and invalid TOML raise ``error`` with that name, the path and
+    ``hint`` (what the file should hold), without a traceback chain.
+    """
+    p = Path(path)
+    tail = f"; {hint}" if hint else ""
+    if not p.is_file():
+        raise error(f"{what} '{p}': no such file (or not a file){tail}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:  # unreadable or binary
+        raise error(f"{what} '{p}': cannot read it as a TOML text file "
+                    f"({getattr(exc, 'strerror', None) or exc}){tail}") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} '{p}': not valid TOML: {exc}{tail}") from None

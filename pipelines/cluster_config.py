@@ -28,7 +28,6 @@ The wheel speed ``speed_rpm`` and ``overrides`` replace the parameter file's val
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +35,7 @@ from typing import Any
 import numpy as np
 
 import cmg
+from common.files import read_toml
 from common.rotations import rotation_x, rotation_z
 
 CMG_KEYS = {"name": None, "mount": None, "parameters": "", "overrides": {}, "gimbal_azimuth_deg": 90.0,
@@ -191,11 +191,5 @@ def parse_cluster(data: dict, base_dir: Path, source_toml: str = "") -> Cluster:
 def load_cluster(path: str | Path) -> Cluster:
     """Read and check a cluster TOML file."""
     path = Path(path)
-    if not path.is_file():
-        raise ClusterError(f"--cluster: no such file '{path}'")
-    text = path.read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ClusterError(f"--cluster '{path}': not valid TOML: {exc}") from exc
+    data, text = read_toml(path, "--cluster", ClusterError)
     return parse_cluster(data, path.resolve().parent, text)

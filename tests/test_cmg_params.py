@@ -117,7 +117,7 @@ def test_non_numbers_rejected(value):
 def test_invalid_toml(tmp_path):
     f = tmp_path / "x.toml"
     f.write_text("speed_rpm = = 3")
-    with pytest.raises(ValueError, match="invalid TOML"):
+    with pytest.raises(ValueError, match="not valid TOML"):
         CMGParams.from_toml(f)
 
 

@@ -39,12 +39,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from common.files import read_toml
 
 OUTPUTS: dict[str, str] = {
     "table5": "mean reaction-load amplitude over the gimbal angles, flexible and rigid, and their ratio [N, N m]",
@@ -146,13 +147,7 @@ def _jsonable(obj: Any) -> Any:
 def load_spec(path: str | Path) -> StudySpec:
     """Read and validate a study file; relative file paths are taken from the study file's folder."""
     path = Path(path)
-    if not path.is_file():
-        raise StudyError(f"study file '{path}' does not exist (or is not a file)")
-    text = path.read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"study file '{path}': not valid TOML: {exc}") from exc
+    data, text = read_toml(path, "study file", StudyError)
     return parse_spec(data, text, base_dir=path.resolve().parent)
 
 
