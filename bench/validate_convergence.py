@@ -11,9 +11,10 @@ six components of |X_mb - X_ref| / max|X_ref| of the group:
    plate receptance (modal + residual, what results.h5 uses): the O(h^2)
    period error of the implicit integrator dominates and falls 4x per halving
    until it meets the floor of the superelement-vs-DSM plate difference;
-2. window: the Hann-windowed DFT versus a rectangular one on records after
-   0.25 .. 4 s of settling: the rectangular window carries the leakage of the
-   barely damped start-up transient (coupled modes at 84-87 and 112 Hz);
+2. window: the Hann-squared (default), Hann and rectangular windowed DFTs on
+   0.5 s records after 0.25 .. 4 s of settling: the leakage of the barely damped
+   start-up transient (coupled modes at 84-87 and 112 Hz) falls with the window's
+   side lobes (1/k^5, 1/k^3, 1/k);
 3. theta = 0, rigid base: Lie-group nodes with and without the constant
    node-frame offset (rotation vectors at zero lose precision: a spurious
    ~1 kHz oscillation, an erratic ~2-7e-4 error).
@@ -36,7 +37,7 @@ sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).re
 import cmg  # noqa: E402
 from fem.plate_file import read_plate  # noqa: E402
 from pipelines.multibody import model as mb_model  # noqa: E402
-from pipelines.multibody.fft import Record, harmonic_amplitude, select_record  # noqa: E402
+from pipelines.multibody.fft import WINDOWS, Record, harmonic_amplitude, select_record  # noqa: E402
 from pipelines.multibody.model import IntegrationSettings, simulate  # noqa: E402
 from pipelines.multibody.plate_body import plate_superelement  # noqa: E402
 from cmg.mounted import frequency_domain_reference  # noqa: E402
@@ -45,11 +46,6 @@ from cmg.mounted import frequency_domain_reference  # noqa: E402
 def group_error(x: np.ndarray, ref: np.ndarray) -> float:
     scale = np.r_[np.repeat(np.abs(ref[:3]).max(), 3), np.repeat(np.abs(ref[3:]).max(), 3)]
     return float((np.abs(x - ref) / scale).max())
-
-
-def rect_amplitude(t, x, w, rec: Record) -> np.ndarray:
-    s = slice(rec.start, rec.stop)
-    return 2 * np.tensordot(np.exp(-1j * w * t[s]), x[s], axes=(0, 0)) / (rec.stop - rec.start)
 
 
 def main() -> None:
@@ -91,9 +87,10 @@ def main() -> None:
     win = []
     for s0 in settles:
         rec = Record(int(np.searchsorted(flex.t, s0 - 1e-9)), 1024, 50, True)  # 0.5 s = 50 periods from s0
-        win.append([group_error(harmonic_amplitude(flex.t, flex.accel, w, rec), ref_se.flexible_accel[0]),
-                    group_error(rect_amplitude(flex.t, flex.accel, w, rec), ref_se.flexible_accel[0])])
-        print(f"settle {s0:g} s, 0.5 s record: Hann {win[-1][0]:.2e}, rectangular {win[-1][1]:.2e}", flush=True)
+        win.append([group_error(harmonic_amplitude(flex.t, flex.accel, w, rec, name), ref_se.flexible_accel[0])
+                    for name in WINDOWS])
+        print(f"settle {s0:g} s, 0.5 s record: " + ", ".join(f"{n} {e:.2e}" for n, e in zip(WINDOWS, win[-1])),
+              flush=True)
     win = np.array(win)
 
     # 3. theta = 0, rigid base, node-frame offset on/off
@@ -131,8 +128,8 @@ def main() -> None:
     a.set_title(f"1. time step (theta = {args.theta:g} deg)")
     a.legend(fontsize=7)
     a = ax[1]
-    a.semilogy(settles, win[:, 0], "o-", label="Hann window")
-    a.semilogy(settles, win[:, 1], "s-", label="rectangular window")
+    for k, (name, mark) in enumerate(zip(WINDOWS, "o^s")):
+        a.semilogy(settles, win[:, k], mark + "-", label=f"{name} window")
     a.set_xlabel("settling time before a 0.5 s record [s]")
     a.set_title("2. start-up transient leakage (accelerations)")
     a.legend(fontsize=8)

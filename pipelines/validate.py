@@ -5,7 +5,7 @@ Exudyn model of the CMG (rigid flywheel with its imbalance as geometry, free
 spin at the operating speed; gimbal; bracket; bearing and servo
 spring-dampers) on the plate (Craig-Bampton superelement from the plate file)
 and on a rigid base, integrates it with a fixed step from rest, samples at
-2048 Hz, and takes the Hann-windowed DFT at the spin frequency after the
+2048 Hz, and takes the windowed (Hann squared) DFT at the spin frequency after the
 settling time. Compares the mount accelerations and reaction loads with the
 DSM results in ``results.h5`` (``python -m pipelines.couple``) and writes
 ``validation.h5``, ``validation.csv``, ``fig16_mount_accel_validation.png``
@@ -35,7 +35,7 @@ from fem.plate_file import PlateFileError, read_plate
 
 from . import estimate
 from .multibody.compare import compare
-from .multibody.fft import select_record
+from .multibody.fft import WINDOWS, select_record
 from .multibody.model import IntegrationSettings, exudyn_version
 from .multibody.output import ValidationResults, summary_text, write_csv, write_validation_h5
 from .multibody.plate_body import PlateSuperelement, plate_superelement
@@ -71,6 +71,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help=f"simulated time per run from rest [s] (default {_D.duration_s:g})")
     p.add_argument("--settle", type=float, default=_D.settle_s,
                    help=f"start-up time left out of the DFT record [s] (default {_D.settle_s:g})")
+    p.add_argument("--window", choices=WINDOWS, default=_D.window,
+                   help=f"window of the DFT at the spin frequency (default {_D.window}: Hann squared, side lobes 1/k^5; "
+                        "hann with --duration 4 --settle 1 is the earlier setting)")
     p.add_argument("--step", type=float, default=_D.step_s,
                    help=f"fixed integration step [s], an integer fraction of 1/2048 s (default 2^-15 = {_D.step_s:.6g})")
     p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: one per core, at most one per angle)")
@@ -206,7 +209,8 @@ def run(args: argparse.Namespace, ready=None) -> tuple[ValidationResults, dict[s
     t0 = time.perf_counter()
     version = exudyn_version()
     resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
-    settings = IntegrationSettings(step_s=args.step, duration_s=args.duration, settle_s=args.settle)
+    settings = IntegrationSettings(step_s=args.step, duration_s=args.duration, settle_s=args.settle,
+                                   window=args.window)
     res = read_results(args.results)
     params = validation_params(args, res)
     if not params.spin_rad_s > 0:
@@ -243,7 +247,7 @@ def run(args: argparse.Namespace, ready=None) -> tuple[ValidationResults, dict[s
         "exudyn_version": version,
         "settings": (f"step {settings.step_s:.9g} s, duration {settings.duration_s:g} s, settle {settings.settle_s:g} s, "
                      f"sampling {settings.sample_rate_hz:g} Hz, generalized-alpha rho_inf {settings.spectral_radius:g}, "
-                     "Hann-windowed DFT at W over an integer number of spin periods, free spin (no drive)"),
+                     f"{settings.window} windowed DFT at W over an integer number of spin periods, free spin (no drive)"),
         "plate_damping": se.damping_note,
         "plate_modes": f"{se.n_modes} fixed-interface modes, {se.n_mounts} mount(s)",
         "superelement_vs_dsm_receptance_at_W": float(np.abs(h_se - h_dsm).max() / np.abs(h_dsm).max()),

@@ -18,7 +18,7 @@ from pipelines.multibody.plate_body import plate_superelement  # noqa: E402
 
 from _cluster_plate import cluster_plate  # noqa: E402
 
-SHORT = IntegrationSettings(step_s=2.0**-14, duration_s=2.0, settle_s=0.5)  # 0.3 % here; a 1 s record: 1 %
+SHORT = IntegrationSettings(step_s=2.0**-14, duration_s=1.25, settle_s=0.25)  # 0.35 % here (Hann: 0.47 %)
 SKEW = math.degrees(math.acos(1 / math.sqrt(3)))
 
 

@@ -63,6 +63,7 @@ from numpy.typing import NDArray
 from cmg import CMGParams
 from common.rotations import rotation_x, rotation_y
 
+from .fft import WINDOWS
 from .imbalance import unbalanced_flywheel
 from .plate_body import PlateSuperelement
 
@@ -105,20 +106,26 @@ def exudyn_version() -> str:
 
 @dataclass(frozen=True)
 class IntegrationSettings:
-    """Fixed-step implicit integration (generalized-alpha) and sampling.
+    """Fixed-step implicit integration (generalized-alpha), sampling and the record's window.
 
     step_s: integration step [s] (an integer fraction of the sample period);
     duration_s: simulated time [s] from rest; settle_s: start-up time not used
     for the amplitudes [s]; sample_rate_hz: sensor sampling [Hz];
     spectral_radius: generalized-alpha rho_inf (1 = trapezoidal rule, no
-    numerical damping).
+    numerical damping); window: of the DFT at W (``fft.WINDOWS``).
+
+    Defaults: 1.25 s from rest, the last 1 s (100 spin periods at 6000 rpm) analysed
+    with the Hann-squared window, whose 1/k^5 side lobes keep the barely damped
+    start-up transient out of the W bin (``fft`` module docstring; docs/validation.md
+    measures it against a 4 s run with a 3 s Hann record).
     """
 
     step_s: float = 2.0**-15
-    duration_s: float = 4.0
-    settle_s: float = 1.0
+    duration_s: float = 1.25
+    settle_s: float = 0.25
     sample_rate_hz: float = 2048.0
     spectral_radius: float = 0.9
+    window: str = "hann2"
 
     def __post_init__(self) -> None:
         for name in ("step_s", "duration_s", "sample_rate_hz"):
@@ -131,6 +138,8 @@ class IntegrationSettings:
             )
         if not 0.0 <= self.spectral_radius <= 1.0:
             raise ValueError(f"spectral_radius must be in [0, 1], got {self.spectral_radius!r}")
+        if self.window not in WINDOWS:
+            raise ValueError(f"window must be one of {', '.join(WINDOWS)}, got {self.window!r}")
         ratio = 1.0 / (self.sample_rate_hz * self.step_s)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(
@@ -165,7 +174,7 @@ class TimeHistory:
 
 def _inertia6(j: NDArray) -> list[float]:
     """Exudyn inertia order [Jxx, Jyy, Jzz, Jyz, Jxz, Jxy]."""
-    return [j[0, 0], j[1, 1], j[2, 2], j[1, 2], j[0, 2], j[0, 1]]
+    return [float(j[0, 0]), float(j[1, 1]), float(j[2, 2]), float(j[1, 2]), float(j[0, 2]), float(j[0, 1])]
 
 
 def _rotvec(r: NDArray) -> list[float]:
@@ -176,14 +185,27 @@ def _rotvec(r: NDArray) -> list[float]:
 
 
 class _Builder:
-    """Adds the items of one model to an Exudyn system (see module docstring)."""
+    """Adds the items of one CMG (and its base) to an Exudyn system (see module docstring).
 
-    def __init__(self, params: CMGParams, theta_rad: float):
+    The CMG sits at ``position`` [3] m (plate axes, relative to the global origin = mount 0)
+    with its frame 0 = ``R0`` [3, 3] (frame-0 axes as columns in plate axes): every body
+    position is ``position + R0 x`` and every attitude ``R0 A`` for the model's ``x`` and
+    ``A`` at the origin. The single-CMG model is ``position = 0``, ``R0 = I``. ``share``:
+    another builder whose system this one adds to (several CMGs in one model).
+    """
+
+    def __init__(self, params: CMGParams, theta_rad: float, position: NDArray | None = None,
+                 R0: NDArray | None = None, share: "_Builder | None" = None):
         self.exu, self.items = _exudyn()
-        self.sc = self.exu.SystemContainer()
-        self.mbs = self.sc.AddSystem()
+        if share is None:
+            self.sc = self.exu.SystemContainer()
+            self.mbs = self.sc.AddSystem()
+        else:
+            self.sc, self.mbs = share.sc, share.mbs
         self.p = params
         self.theta = float(theta_rad)
+        self.position = np.zeros(3) if position is None else np.asarray(position, dtype=float)
+        self.R0 = np.eye(3) if R0 is None else np.asarray(R0, dtype=float)
         self.sensors: dict[str, list[int]] = {}
         self.offset: dict[int, NDArray] = {}  # body -> rotation from body frame to node frame
         self.nodes: dict[int, int] = {}
@@ -214,14 +236,18 @@ class _Builder:
             markerNumbers=[self.marker(body0, pos0, rot0), self.marker(body1, pos1, rot1)],
             stiffness=k, damping=self.p.damping_beta * k))
 
+    def com_position(self) -> list[float]:
+        """Where the three COMs sit [3] m, plate axes: ``position + R0 [0, 0, l]``."""
+        return list(self.position + self.R0 @ [0.0, 0.0, self.p.com_height])
+
     def lie_group_body(self, mass: float, inertia: NDArray, com: NDArray, attitude: NDArray,
                        omega_body: NDArray) -> int:
-        """Rigid body on a rotation-vector Lie-group node at [0, 0, l]. inertia [3, 3] about
-        the body origin, com [3], omega_body [3] rad/s: body-frame quantities; attitude: body
-        frame -> plate axes. The node frame is the body frame turned by NODE_FRAME_OFFSET."""
+        """Rigid body on a rotation-vector Lie-group node at the COM position. inertia [3, 3]
+        about the body origin, com [3], omega_body [3] rad/s: body-frame quantities; attitude:
+        body frame -> frame 0. The node frame is the body frame turned by NODE_FRAME_OFFSET."""
         it, q = self.items, NODE_FRAME_OFFSET
         node = self.mbs.AddNode(it.NodeRigidBodyRotVecLG(
-            referenceCoordinates=[0.0, 0.0, self.p.com_height] + _rotvec(attitude @ q),
+            referenceCoordinates=self.com_position() + _rotvec(self.R0 @ attitude @ q),
             initialVelocities=[0.0, 0.0, 0.0] + list(q.T @ omega_body)))  # local angular velocity
         body = self.mbs.AddObject(it.ObjectRigidBody(
             mass=mass, inertia=_inertia6(q.T @ inertia @ q), centerOfMass=list(q.T @ com), nodeNumber=node))
@@ -230,7 +256,10 @@ class _Builder:
         return body
 
     def bodies(self) -> tuple[int, int, int]:
-        """Flywheel, gimbal and bracket bodies with their bearing and servo connections."""
+        """Flywheel, gimbal and bracket bodies with their bearing and servo connections.
+
+        The bracket's node frame is the plate axes (its body frame, frame 0, is carried as
+        the constant offset ``R0``), so its Tait-Bryan rotations stay small."""
         it, p = self.items, self.p
         rg = rotation_y(self.theta)
         fly = unbalanced_flywheel(p)
@@ -240,9 +269,10 @@ class _Builder:
         b_g = self.lie_group_body(g.mass, np.diag([g.inertia_x, g.inertia_y, g.inertia_z]), np.zeros(3), rg,
                                   np.zeros(3))
         b = p.bracket
-        n_b = self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=[0.0, 0.0, p.com_height, 0.0, 0.0, 0.0]))
-        b_b = self.mbs.AddObject(it.ObjectRigidBody(
-            mass=b.mass, inertia=[b.inertia_x, b.inertia_y, b.inertia_z, 0.0, 0.0, 0.0], nodeNumber=n_b))
+        n_b = self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=self.com_position() + [0.0, 0.0, 0.0]))
+        J = self.R0 @ np.diag([b.inertia_x, b.inertia_y, b.inertia_z]) @ self.R0.T  # about its COM, plate axes
+        b_b = self.mbs.AddObject(it.ObjectRigidBody(mass=b.mass, inertia=_inertia6(J), nodeNumber=n_b))
+        self.offset[b_b] = self.R0.T  # body frame (frame 0) -> node frame (plate axes): v_node = R0 v_body
 
         fb = p.flywheel_bearings
         for s in (1.0, -1.0):  # housing (gimbal, frame g) -> shaft point on the flywheel axis
@@ -259,15 +289,18 @@ class _Builder:
         self.sensor_node("spin", self.nodes[b_f], "AngularVelocityLocal")
         return b_f, b_g, b_b
 
-    def joint(self, base_marker: int, bracket: int) -> None:
-        """Rigid joint bracket base c2 -> base marker (marker 0 = base side)."""
-        m_c2 = self.marker(bracket, [0.0, 0.0, -self.p.com_height])
+    def joint(self, base_marker: int, bracket: int, record: bool = True) -> None:
+        """Rigid joint bracket base c2 -> base marker (marker 0 = base side); joint frames = plate axes.
+        record: sensors of the joint reaction ("force", "torque")."""
+        m_c2 = self.marker(bracket, [0.0, 0.0, -self.p.com_height], self.R0.T)
         j = self.mbs.AddObject(self.items.ObjectJointGeneric(markerNumbers=[base_marker, m_c2]))
-        self.sensor_object("force", j, "ForceLocal")
-        self.sensor_object("torque", j, "TorqueLocal")
+        if record:
+            self.sensor_object("force", j, "ForceLocal")
+            self.sensor_object("torque", j, "TorqueLocal")
 
-    def plate(self, se: PlateSuperelement) -> int:
-        """Superelement; returns the rigid marker of mount 0."""
+    def superelement(self, se: PlateSuperelement) -> list[int]:
+        """Superelement: one Tait-Bryan node per boundary point (relative to point 0, the global
+        origin), then the modal node; returns the node numbers in that order."""
         it = self.items
         origin = se.reference_points[0]
         nodes = [self.mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=list(r - origin) + [0.0, 0.0, 0.0]))
@@ -278,14 +311,42 @@ class _Builder:
             initialCoordinates_t=[0.0] * nq, numberOfODE2Coordinates=nq))
         self.mbs.AddObject(it.ObjectGenericODE2(
             nodeNumbers=nodes + [n_q], massMatrix=se.M, stiffnessMatrix=se.K, dampingMatrix=se.C))
-        for n in nodes + [n_q]:
+        return nodes + [n_q]
+
+    def plate(self, se: PlateSuperelement) -> int:
+        """Superelement with sensors on all its coordinates; returns the rigid marker of mount 0."""
+        nodes = self.superelement(se)
+        for n in nodes:
             for kind in ("Coordinates", "Coordinates_t", "Coordinates_tt"):
                 self.sensor_node(kind, n, kind)
-        return self.mbs.AddMarker(it.MarkerNodeRigid(nodeNumber=nodes[0]))
+        return self.node_marker(nodes[0])
+
+    def node_marker(self, node: int) -> int:
+        return self.mbs.AddMarker(self.items.MarkerNodeRigid(nodeNumber=node))
 
     def ground_marker(self) -> int:
         ground = self.mbs.AddObject(self.items.ObjectGround())
         return self.marker(ground, [0.0, 0.0, 0.0])
+
+    def solve(self, settings: "IntegrationSettings", what: str) -> float:
+        """Assemble and integrate the system; returns the wall time [s]. what: where, for the error message."""
+        exu = self.exu
+        self.mbs.Assemble()
+        ss = exu.SimulationSettings()
+        ti = ss.timeIntegration
+        ti.numberOfSteps = settings.n_steps
+        ti.endTime = settings.n_steps * settings.step_s
+        ti.verboseMode = 0
+        ti.generalizedAlpha.spectralRadius = settings.spectral_radius
+        ss.solution.sensors.writePeriod = 1.0 / settings.sample_rate_hz
+        ss.solution.file.write = False
+        ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
+        t0 = time.perf_counter()
+        try:
+            self.mbs.SolveDynamic(ss)
+        except Exception as exc:  # exudyn.SolverError and friends
+            raise RuntimeError(f"Exudyn time integration {what} failed: {exc}; try a smaller --step") from exc
+        return time.perf_counter() - t0
 
 
 def _stored(mbs, ids: list[int]) -> tuple[NDArray, NDArray]:
@@ -301,27 +362,8 @@ def simulate(
     b = _Builder(params, theta_rad)
     _, _, bracket = b.bodies()
     b.joint(b.ground_marker() if plate is None else b.plate(plate), bracket)
-    b.mbs.Assemble()
-
-    exu = b.exu
-    ss = exu.SimulationSettings()
-    ti = ss.timeIntegration
-    ti.numberOfSteps = settings.n_steps
-    ti.endTime = settings.n_steps * settings.step_s
-    ti.verboseMode = 0
-    ti.generalizedAlpha.spectralRadius = settings.spectral_radius
-    ss.solution.sensors.writePeriod = 1.0 / settings.sample_rate_hz
-    ss.solution.file.write = False
-    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
-    t0 = time.perf_counter()
-    try:
-        b.mbs.SolveDynamic(ss)
-    except Exception as exc:  # exudyn.SolverError and friends
-        raise RuntimeError(
-            f"Exudyn time integration failed at gimbal angle {np.degrees(theta_rad):g} deg "
-            f"({'plate' if plate is not None else 'rigid base'}): {exc}; try a smaller --step"
-        ) from exc
-    wall = time.perf_counter() - t0
+    wall = b.solve(settings, f"at gimbal angle {np.degrees(theta_rad):g} deg "
+                             f"({'plate' if plate is not None else 'rigid base'})")
 
     t, force = _stored(b.mbs, b.sensors["force"])
     _, torque = _stored(b.mbs, b.sensors["torque"])

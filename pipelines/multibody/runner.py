@@ -42,20 +42,22 @@ def _spin_deviation(h: TimeHistory, rec: Record, w: float) -> float:
 def run_angle(
     params: CMGParams, theta_deg: float, plate: PlateSuperelement, settings: IntegrationSettings
 ) -> AngleResult:
-    """Both runs at gimbal angle theta [deg]; amplitudes by :func:`.fft.harmonic_amplitude`."""
+    """Both runs at gimbal angle theta [deg]; amplitudes by :func:`.fft.harmonic_amplitude`
+    with ``settings.window``."""
     w = params.spin_rad_s
     th = np.deg2rad(theta_deg)
     flex = simulate(params, th, plate, settings)
     rigid = simulate(params, th, None, settings)
     rec = select_record(flex.t, w, settings.settle_s)
+    win = settings.window
     if rigid.t.size != flex.t.size:
         raise RuntimeError("flexible and rigid runs returned different sample counts")
     return AngleResult(
         theta_deg=float(theta_deg),
-        flexible_load=harmonic_amplitude(flex.t, flex.load, w, rec),
-        flexible_accel=harmonic_amplitude(flex.t, flex.accel, w, rec),
-        flexible_plate_load=harmonic_amplitude(flex.t, flex.plate_load, w, rec),
-        rigid_load=harmonic_amplitude(rigid.t, rigid.load, w, rec),
+        flexible_load=harmonic_amplitude(flex.t, flex.load, w, rec, win),
+        flexible_accel=harmonic_amplitude(flex.t, flex.accel, w, rec, win),
+        flexible_plate_load=harmonic_amplitude(flex.t, flex.plate_load, w, rec, win),
+        rigid_load=harmonic_amplitude(rigid.t, rigid.load, w, rec, win),
         record=rec,
         spin_deviation=max(_spin_deviation(flex, rec, w), _spin_deviation(rigid, rec, w)),
         wall_s={"flexible": flex.wall_s, "rigid": rigid.wall_s},
