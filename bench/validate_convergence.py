@@ -12,7 +12,7 @@ six components of |X_mb - X_ref| / max|X_ref| of the group:
    period error of the implicit integrator dominates and falls 4x per halving
    until it meets the floor of the superelement-vs-DSM plate difference;
 2. window: the Hann-squared (default), Hann and rectangular windowed DFTs on
-   0.5 s records after 0.25 .. 4 s of settling: the leakage of the barely damped
+   1 s records (the default length) after 0.25 .. 4 s of settling: the leakage of the barely damped
    start-up transient (coupled modes at 84-87 and 112 Hz) falls with the window's
    side lobes (1/k^5, 1/k^3, 1/k);
 3. theta = 0, rigid base: Lie-group nodes with and without the constant
@@ -86,10 +86,10 @@ def main() -> None:
     settles = np.array([0.25, 0.5, 1.0, 2.0, 3.0, 4.0])
     win = []
     for s0 in settles:
-        rec = Record(int(np.searchsorted(flex.t, s0 - 1e-9)), 1024, 50, True)  # 0.5 s = 50 periods from s0
+        rec = Record(int(np.searchsorted(flex.t, s0 - 1e-9)), 2048, 100, True)  # 1 s = 100 periods from s0
         win.append([group_error(harmonic_amplitude(flex.t, flex.accel, w, rec, name), ref_se.flexible_accel[0])
                     for name in WINDOWS])
-        print(f"settle {s0:g} s, 0.5 s record: " + ", ".join(f"{n} {e:.2e}" for n, e in zip(WINDOWS, win[-1])),
+        print(f"settle {s0:g} s, 1 s record: " + ", ".join(f"{n} {e:.2e}" for n, e in zip(WINDOWS, win[-1])),
               flush=True)
     win = np.array(win)
 
@@ -130,7 +130,7 @@ def main() -> None:
     a = ax[1]
     for k, (name, mark) in enumerate(zip(WINDOWS, "o^s")):
         a.semilogy(settles, win[:, k], mark + "-", label=f"{name} window")
-    a.set_xlabel("settling time before a 0.5 s record [s]")
+    a.set_xlabel("settling time before a 1 s record [s]")
     a.set_title("2. start-up transient leakage (accelerations)")
     a.legend(fontsize=8)
     a = ax[2]
