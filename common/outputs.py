@@ -39,6 +39,7 @@ import os
 import shutil
 import signal
 import sys
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
@@ -177,6 +178,8 @@ class OutputSet:
         self._lock_fd: int | None = None
         self._files: list[str] = []
         self._created: list[Path] = []
+        self._digests: dict[str, tuple[tuple[int, int], Future]] = {}
+        self._hasher: ThreadPoolExecutor | None = None
         self.published = False
 
     # -- location and lock ---------------------------------------------------
@@ -283,6 +286,29 @@ class OutputSet:
     def final(self, filename: str) -> Path:
         return self.folder / filename
 
+    def digest_in_background(self, filename: str) -> None:
+        """Start the SHA-256 of a finished file of the set in a thread (hashlib releases the GIL while it
+        hashes), so that it overlaps the rest of the run instead of delaying `publish`; `publish` hashes the
+        file again if its size or modification time changed since."""
+        p = self.staging / filename
+        st = p.stat()
+        if self._hasher is None:
+            self._hasher = ThreadPoolExecutor(1, thread_name_prefix="sha256")
+        self._digests[filename] = ((st.st_size, st.st_mtime_ns), self._hasher.submit(file_sha256, p))
+
+    def _sha256(self, name: str, p: Path) -> str:
+        st = p.stat()
+        pre = self._digests.pop(name, None)
+        if pre is not None and pre[0] == (st.st_size, st.st_mtime_ns):
+            return pre[1].result()
+        return file_sha256(p)
+
+    def _stop_hashing(self) -> None:
+        if self._hasher is not None:
+            self._hasher.shutdown(wait=True, cancel_futures=True)
+            self._hasher = None
+        self._digests.clear()
+
     def publish(self) -> list[Path]:
         """Manifest into the staging folder (commit point), then move everything in place."""
         check_interrupted()
@@ -292,7 +318,8 @@ class OutputSet:
             p = self.staging / name
             if not p.is_file():
                 raise RuntimeError(f"output '{name}' was announced but not written")
-            files[name] = {"bytes": p.stat().st_size, "sha256": file_sha256(p)}
+            files[name] = {"bytes": p.stat().st_size, "sha256": self._sha256(name, p)}
+        self._stop_hashing()
         doc = {"schema": MANIFEST_SCHEMA, "set": self.name, "files": files,
                "command_line": " ".join(sys.argv)}
         tmp = self.staging / ".MANIFEST.json.tmp"
@@ -318,6 +345,7 @@ class OutputSet:
 
     def abort(self) -> None:
         """Remove the staging folder (the previous outputs stay as they are)."""
+        self._stop_hashing()
         if self.staging is not None:
             shutil.rmtree(self.staging, ignore_errors=True)
             self.staging = None

@@ -11,8 +11,10 @@
   auto-scaling round-off onto the axis (`zero_by_symmetry`).
 - Mode shapes: a diverging colour map centred on zero (`diverging_norm`) with
   a colour bar.
-- `save` writes the PNG atomically and closes the figure; `render` runs
-  figure jobs in worker processes.
+- Axis labels at fixed distances from their panel (no search of the tick
+  label boxes at each draw).
+- `save` writes the PNG atomically and closes the figure; `FigureWriter`
+  runs figure jobs in worker processes that import matplotlib once.
 
 matplotlib is imported lazily (`pyplot`), with the Agg backend.
 """
@@ -21,7 +23,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,8 @@ ZERO_TEXT = "zero by symmetry\n(< 1e-9 of the largest in this figure)"
 DPI = 110
 PNG_COMPRESSION = 1  # zlib level: 1 writes 3x faster than the default 6 for ~1.3x the bytes
 X_TICKS = 6
+LABEL_GAP = (0.27, 0.5)
+"""Distance (inches) of the x label below and the y label left of a panel (outside the tick labels)."""
 LOG_TICKS = 6
 COLORS = ("C0", "C3", "C2", "C1", "C4", "C5")
 RC = {
@@ -79,6 +82,9 @@ def panels(nrows: int, ncols: int, panel_size: tuple[float, float] = (4.0, 2.6),
     for ax in axes.flat:
         ax.xaxis.set_major_locator(MaxNLocator(X_TICKS))
         ax.yaxis.set_major_locator(MaxNLocator(X_TICKS))
+        # axis labels at fixed distances: no search of every panel's tick-label boxes at each draw
+        ax.xaxis.set_label_coords(0.5, -LABEL_GAP[0] / ph)
+        ax.yaxis.set_label_coords(-LABEL_GAP[1] / pw, 0.5)
     fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
                         top=1 - (top + (0.3 if title else 0.0)) / height,
                         wspace=wspace / pw, hspace=hspace / ph)
@@ -198,57 +204,131 @@ FigureJob = tuple[Callable[..., Path], tuple, dict]
 
 
 def _worker_init() -> None:
-    """Figure workers leave SIGINT/SIGTERM to the parent (which stops them) and import matplotlib."""
+    """Figure workers leave SIGINT/SIGTERM to the parent (which stops them), die with it, and import matplotlib."""
     import signal
+
+    from .background import _die_with_parent
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
     pyplot()
 
 
-def _warm() -> int:
-    return os.getpid()
+def _serve(tasks, results, cancelled) -> None:
+    """Run jobs ``(index, func, args, kwargs)`` from ``tasks`` until the sentinel None; results go to ``results``."""
+    while (job := tasks.get()) is not None:
+        i, func, args, kwargs = job
+        if cancelled.is_set():
+            continue
+        try:
+            results.put((i, True, func(*args, **kwargs)))
+        except BaseException as exc:  # re-raised by the parent
+            try:
+                results.put((i, False, exc))
+            except Exception:  # noqa: BLE001 - the exception does not pickle
+                results.put((i, False, RuntimeError(f"figure job {i} failed: {exc!r}")))
+
+
+def _leader(n: int, tasks, results, cancelled) -> None:
+    """The first worker: imports matplotlib, forks the other ``n - 1`` from itself, serves, reports dead workers."""
+    _worker_init()
+    pids = []
+    for _ in range(n - 1):
+        pid = os.fork()
+        if pid == 0:  # another worker, with matplotlib already imported
+            code = 1
+            try:
+                from .background import _die_with_parent
+
+                _die_with_parent()  # not inherited through fork
+                _serve(tasks, results, cancelled)
+                results.close()
+                results.join_thread()  # flush before os._exit
+                code = 0
+            finally:
+                os._exit(code)
+        pids.append(pid)
+    _serve(tasks, results, cancelled)
+    for pid in pids:
+        code = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+        if code:
+            results.put((-1, False, RuntimeError(f"a figure worker died (exit code {code}; out of memory?)")))
 
 
 class FigureWriter:
     """Figures rendered by worker processes while the caller writes other files.
 
-    Start it early (workers import matplotlib in the background), `submit`
-    figure jobs, then `wait` for their paths. ``workers <= 1`` draws in this
-    process at `wait`. Worker processes are forked (the figure functions and
-    their numpy arguments are pickled).
+    Start it early, `submit` figure jobs, then `wait` for their paths. With
+    ``workers > 1`` one process is forked that imports matplotlib (about half
+    a second of CPU) and then forks the other workers from itself, so
+    matplotlib is imported once and every worker starts with it loaded; jobs
+    (pickled: module-level functions, small arguments) go to whichever worker
+    is free, in submission order. ``workers <= 1`` draws in this process at
+    `wait`.
     """
 
     def __init__(self, workers: int | None = None):
         n = workers if workers is not None else min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
                                                    else (os.cpu_count() or 1))
         self.workers = max(1, n)
-        self._pool: ProcessPoolExecutor | None = None
         self._jobs: list[FigureJob] = []
-        self._futures: list[Future] = []
+        self._leader = None
+        self._stopped = False
         if self.workers > 1:
             import multiprocessing as mp
 
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"), initializer=_worker_init)
-            for _ in range(self.workers):
-                self._pool.submit(_warm)
+            ctx = mp.get_context("fork")
+            self._tasks, self._results, self._cancelled = ctx.SimpleQueue(), ctx.Queue(), ctx.Event()
+            self._leader = ctx.Process(target=_leader, args=(self.workers, self._tasks, self._results, self._cancelled),
+                                       daemon=True)
+            self._leader.start()
 
     def submit(self, func: Callable[..., Path], *args: Any, **kwargs: Any) -> None:
-        if self._pool is None:
-            self._jobs.append((func, args, kwargs))
-        else:
-            self._futures.append(self._pool.submit(func, *args, **kwargs))
+        if self._leader is not None:
+            self._tasks.put((len(self._jobs), func, args, kwargs))
+        self._jobs.append((func, args, kwargs))
 
     def wait(self) -> list[Path]:
         """Paths of the written figures, in submission order (re-raises the first failure)."""
+        if self._leader is None:
+            return [f(*a, **k) for f, a, k in self._jobs]
+        import queue
+
+        self._stop()
+        out: dict[int, Any] = {}
         try:
-            if self._pool is None:
-                return [f(*a, **k) for f, a, k in self._jobs]
-            return [fu.result() for fu in self._futures]
+            while len(out) < len(self._jobs):
+                try:
+                    i, ok, value = self._results.get(timeout=0.5)
+                except queue.Empty:
+                    if not self._leader.is_alive():
+                        raise RuntimeError(f"the figure workers stopped with {len(self._jobs) - len(out)} "
+                                           f"figure(s) unwritten (exit code {self._leader.exitcode})") from None
+                    continue
+                if not ok:
+                    raise value
+                out[i] = value
+            return [out[i] for i in range(len(self._jobs))]
         finally:
             self.close()
 
+    def _stop(self) -> None:
+        """No more jobs: one sentinel per worker."""
+        if not self._stopped:
+            for _ in range(self.workers):
+                self._tasks.put(None)
+            self._stopped = True
+
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        """Stop the workers: jobs not started are dropped, running ones finish."""
+        if self._leader is None:
+            return
+        self._cancelled.set()
+        self._stop()
+        self._leader.join(timeout=30)
+        if self._leader.is_alive():  # pragma: no cover - a job that hangs
+            self._leader.terminate()
+            self._leader.join()
+        self._results.close()
+        self._leader = None

@@ -34,10 +34,13 @@ import tomli_w
 
 from common.cli import parse_value
 
-from .constraints import EDGE_CONDITIONS
 from .frf import DAMPING_MODELS, Damping
 from .laminate import Laminate, Layer, ahsp
 from .mounts import SHAPES, Footprint
+
+EDGE_CONDITIONS = ("clamped", "simply_supported", "soft_simply_supported", "free")
+"""Boundary conditions of an outline edge (applied by `fem.constraints`; defined here so that reading a
+configuration does not import the FE machinery)."""
 
 MAX_FREQUENCY_POINTS = 2_000_000
 

@@ -31,10 +31,9 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import Basis, Mesh
 
+from .config import EDGE_CONDITIONS
 from .element import RX, RY, U, V, W
 from .mounts import Footprint, drilling_functional, nearest_node, points_in_quads, rigid_spider, tie_drilling, uncovered_fraction
-
-EDGE_CONDITIONS = ("clamped", "simply_supported", "soft_simply_supported", "free")
 
 
 @dataclass

@@ -390,6 +390,8 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
     if bar is not None:
         bar.set_postfix_str("results.h5")
     written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION))]
+    if isinstance(oset, OutputSet):
+        oset.digest_in_background("results.h5")  # overlaps the figures still rendering
     step()
     written.append(report.write_csv(out / "table5.csv", tables["table5"]))
     written.append(report.write_csv(out / "traditional_error.csv", tables["traditional"]))

@@ -1,6 +1,8 @@
 """The plotting style's rules: zero by symmetry below 1e-9 of a figure's largest, envelopes that keep the
 extremes, mode-shape colour scales centred on zero, and the couple figures built from real transfers."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -77,6 +79,25 @@ def test_figures_write_in_worker_processes(theta0_transfers, tmp_path):
     assert [p.name for p in paths] == ["t0.png", "t1.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def _failing_figure(path):
+    raise ValueError(f"cannot draw {path}")
+
+
+def _dying_figure(path):
+    os._exit(3)
+
+
+def test_figure_workers_reraise_failures_and_report_dead_workers(tmp_path):
+    w = ps.FigureWriter(workers=2)
+    w.submit(_failing_figure, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="cannot draw"):
+        w.wait()
+    w = ps.FigureWriter(workers=2)
+    w.submit(_dying_figure, tmp_path / "y.png")
+    with pytest.raises(RuntimeError, match="figure worker"):
+        w.wait()
 
 
 def test_plate_summary_figure(tmp_path):
