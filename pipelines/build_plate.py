@@ -17,6 +17,7 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 from tqdm import tqdm
 
 from common import resources
+from common import background
 from common.background import ForkedCall
 from common.outputs import OutputError, OutputSet, fault_point, guarded_main
 from fem.build import build
@@ -104,6 +105,14 @@ def summary_table(result, out: Path, wall: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
+def _import_plotting() -> None:
+    import matplotlib.tri  # noqa: F401
+
+    from common import plotting
+
+    plotting.pyplot()
+
+
 def keys_table() -> str:
     """Every configuration key: dotted key, unit, expected form, meaning."""
     rows = [f"{k:<28s} {u or '-':<7s} {form}: {doc}" for k, (u, form, doc) in PlateConfig.describe_keys().items()]
@@ -127,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
         cfg = PlateConfig.load(args.config, args.overrides)
+        if cfg.output.png:
+            background.preload(_import_plotting)  # matplotlib (~1 s) imported while the plate is assembled
         est, n_dof = plate_estimate(cfg)
         resources.check(est, {
             "mesh": f"coarsen the mesh (mesh.element_size, mesh.edge_size: about {n_dof} DOFs)",

@@ -38,3 +38,12 @@ def test_value_and_exception(monkeypatch, serial):
 def test_dead_child_is_reported():
     with pytest.raises(RuntimeError, match="died"):
         ForkedCall(_die).result()
+
+
+def test_preload_finishes_before_a_fork():
+    from common import background
+
+    done = []
+    background.preload(lambda: done.append(sum(range(10**6))))
+    job = ForkedCall(len, done)  # the fork waits for the preload, so the child sees its result
+    assert job.result() == 1 and done
