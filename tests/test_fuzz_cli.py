@@ -70,11 +70,9 @@ def manifest_consistent(folder: Path) -> None:
 @pytest.fixture(scope="module")
 def published(tmp_path_factory):
     """A folder with a published plate set (plate.h5) and couple set (results.h5, CSVs)."""
-    d = tmp_path_factory.mktemp("published")
-    r = cli("pipelines.build_plate", [*TINY, "--out", str(d / "plate.h5")])
-    assert r.returncode == 0, r.stderr
-    r = cli("pipelines.couple", ["--plate", str(d / "plate.h5"), "--out", str(d), *COUPLE_FAST])
-    assert r.returncode == 0, r.stderr
+    d = tmp_path_factory.mktemp("published")  # in-process: the tests below run the commands as processes
+    assert build_plate.main([*TINY, "--out", str(d / "plate.h5")]) == 0
+    assert couple.main(["--plate", str(d / "plate.h5"), "--out", str(d), *COUPLE_FAST]) == 0
     assert leftovers(d) == []
     return d
 
@@ -95,7 +93,9 @@ def _truncate(path: Path) -> Path:
     return bad
 
 
-BAD = [  # (command, args with {d} = the folder, words the message must contain)
+# (command, args with {d} = the folder, words the message must contain); couple's figure workers start before
+# its inputs are checked (~2 s of CPU a run), so only the first couple case runs with figures
+BAD = [
     ("build_plate", ["--out", "{d}"], "is a folder"),
     ("build_plate", ["--out", "{d}/table5.csv/plate.h5"], "table5.csv' is a file"),
     ("build_plate", ["--set", "mesh.edge_size=1e-7", "--out", "{d}/plate.h5"], "mesh.edge_size"),
@@ -103,12 +103,12 @@ BAD = [  # (command, args with {d} = the folder, words the message must contain)
     ("build_plate", ["--max-memory", "lots", "--out", "{d}/plate.h5"], "--max-memory 'lots'"),
     ("build_plate", ["--set", "mesh=5", "--out", "{d}/plate.h5"], "mesh"),
     ("couple", ["--cmg", ".", "--plate", "{d}/plate.h5", "--out", "{d}"], "--cmg '.'"),
-    ("couple", ["--plate", "{d}/plate.h5", "--out", "{d}/table5.csv"], "is a file"),
-    ("couple", ["--plate", "{truncated_plate}", "--out", "{d}"], "damaged_plate.h5"),
-    ("couple", ["--plate", "{d}/plate.h5", "--angles", "0:360:0.0001", "--out", "{d}"], "--angles"),
-    ("couple", ["--plate", "{d}/plate.h5", "--set", "speed_rpm=1e9", "--out", "{d}"], "speed_rpm"),
-    ("couple", ["--plate", "{d}/plate.h5", "--set", "servo.stiffness=0", "--out", "{d}"], "servo.stiffness"),
-    ("couple", ["--plate", "{d}/plate.h5", "--max-memory", "1k", "--out", "{d}"], "--max-memory"),
+    ("couple", ["--no-plots", "--plate", "{d}/plate.h5", "--out", "{d}/table5.csv"], "is a file"),
+    ("couple", ["--no-plots", "--plate", "{truncated_plate}", "--out", "{d}"], "damaged_plate.h5"),
+    ("couple", ["--no-plots", "--plate", "{d}/plate.h5", "--angles", "0:360:0.0001", "--out", "{d}"], "--angles"),
+    ("couple", ["--no-plots", "--plate", "{d}/plate.h5", "--set", "speed_rpm=1e9", "--out", "{d}"], "speed_rpm"),
+    ("couple", ["--no-plots", "--plate", "{d}/plate.h5", "--set", "servo.stiffness=0", "--out", "{d}"], "servo.stiffness"),
+    ("couple", ["--no-plots", "--plate", "{d}/plate.h5", "--max-memory", "1k", "--out", "{d}"], "--max-memory"),
     ("validate", ["--plate", "{d}/plate.h5", "--results", "{truncated_results}", "--out", "{d}"], "damaged_results.h5"),
     ("validate", ["--plate", "{d}/plate.h5", "--results", "{d}/results.h5", "--duration", "1e6", "--out", "{d}"],
      "--duration"),
