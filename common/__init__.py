@@ -2,7 +2,8 @@
 
 - `common.dofs`: DOF directions and their units, ``"point+DIR"`` labels, DOF specs.
 - `common.rotations`: R_x, R_y, R_z (batched), blockdiag(R, R), skew, rigid point transfer.
-- `common.files`: atomic file writing (text, HDF5, any writer), TOML input files, SHA-256 of a file.
+- `common.files`: atomic file writing (text, HDF5, any writer), output-file root attributes, TOML input
+  files, SHA-256 of a file.
 - `common.version`: the software version written into output files.
 - `common.h5layout`: the xarray-openable HDF5 writer (named dimensions, coordinates, units), imported on use.
 - `common.cli`: ``--set key=value`` values, angle lists, the exit-code-2 error exit.
@@ -10,7 +11,7 @@
 
 from .cli import EXIT_BAD_INPUT, exit_bad_input, parse_angles, parse_overrides, parse_value
 from .dofs import DIRECTIONS, DOF_UNITS, DofSpec, LabelError, check_unique, expand_spec, parse_label, point_labels
-from .files import atomic_h5, atomic_text, atomic_write, file_sha256, read_toml
+from .files import atomic_h5, atomic_text, atomic_write, file_sha256, read_toml, write_root_attrs
 from .rotations import block_rotation, point_transfer, rotation_x, rotation_y, rotation_z, skew
 from .version import software_version
 
@@ -40,4 +41,5 @@ __all__ = [
     "rotation_z",
     "skew",
     "software_version",
+    "write_root_attrs",
 ]

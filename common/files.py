@@ -1,4 +1,5 @@
-"""Atomic file output (temporary file in the target folder, then rename), TOML input files, file digests."""
+"""Atomic file output (temporary file in the target folder, then rename), output-file root attributes,
+TOML input files, file digests."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import os
 import tempfile
 import tomllib
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 
 def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
@@ -52,6 +53,18 @@ def atomic_h5(path: str | Path, fill: Callable) -> Path:
             out.write(image)
 
     return atomic_write(path, write)
+
+
+def write_root_attrs(f, schema: str, schema_version: int, attrs: Mapping[str, Any] | None = None) -> None:
+    """The root attributes every output file opens with: ``schema``, ``schema_version`` and
+    ``software_version``, then ``attrs`` in their order (an ``h5py.File`` or group ``f``)."""
+    from .version import software_version
+
+    f.attrs["schema"] = schema
+    f.attrs["schema_version"] = schema_version
+    f.attrs["software_version"] = software_version()
+    for key, value in (attrs or {}).items():
+        f.attrs[key] = value
 
 
 def file_sha256(path: str | Path) -> str:

@@ -16,8 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from common.files import atomic_h5
-from fem.plate_file import software_version
+from common.files import atomic_h5, write_root_attrs
 
 SCHEMA = "cmgplate.cluster_results"
 SCHEMA_VERSION = 1
@@ -77,15 +76,13 @@ def write_cluster_results(path: str | Path, res: ClusterResults) -> Path:
     """Atomic write (temporary file, then rename)."""
 
     def fill(f: h5py.File) -> None:
-        f.attrs["schema"] = SCHEMA
-        f.attrs["schema_version"] = SCHEMA_VERSION
-        f.attrs["software_version"] = software_version()
-        f.attrs["frames"] = "plate axes (x along the 1 m edge, y along the 0.5 m edge, z out of the top surface)"
-        f.attrs["load_sign"] = "load applied by the CMG on the plate, moments about the mount reference point"
-        f.attrs["harmonic_convention"] = "x(t) = Re{X exp(i w t)}"
-        f.attrs["quantities"] = _strings(["ax", "ay", "az", "thx", "thy", "thz"])
-        for k, v in res.attrs.items():
-            f.attrs[k] = v
+        write_root_attrs(f, SCHEMA, SCHEMA_VERSION, {
+            "frames": "plate axes (x along the 1 m edge, y along the 0.5 m edge, z out of the top surface)",
+            "load_sign": "load applied by the CMG on the plate, moments about the mount reference point",
+            "harmonic_convention": "x(t) = Re{X exp(i w t)}",
+            "quantities": _strings(["ax", "ay", "az", "thx", "thy", "thz"]),
+            **res.attrs,
+        })
         for name, arr in res.datasets.items():
             arr = np.asarray(arr)
             data = _strings(arr) if arr.dtype.kind in "US" else arr

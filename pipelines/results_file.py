@@ -16,10 +16,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from common.files import atomic_h5
+from common.files import atomic_h5, write_root_attrs
 from common.h5layout import COMPRESSION, Coord, LayoutWriter, Var, text
 from common.quantities import ACCEL_LABELS, ACCEL_UNITS, GIMBAL_INPUT_LABELS, LOAD_LABELS, LOAD_UNITS
-from common.version import software_version
 
 SCHEMA = "cmgplate.results"
 SCHEMA_VERSION = 2
@@ -104,9 +103,7 @@ def write_results(path: str | Path, res: CoupleResults, compression: str = DEFAU
     }
 
     def fill(f: h5py.File) -> None:
-        f.attrs["schema"] = SCHEMA
-        f.attrs["schema_version"] = SCHEMA_VERSION
-        f.attrs["software_version"] = software_version()
+        write_root_attrs(f, SCHEMA, SCHEMA_VERSION)
         f.attrs["spin_speed_rpm"] = res.spin_speed_rpm
         f.attrs["frames"] = "plate axes (x along the 1 m edge, y = gimbal axis, z out of the top surface)"
         f.attrs["load_sign"] = "load applied by the CMG on the plate / rigid base, moments about the mount reference point"

@@ -120,6 +120,7 @@ def test_pipeline_end_to_end(plate_file, results_file, tmp_path, capsys):
     assert "Table 6" in text and "wall time" in text and "PASS" in text
     with h5py.File(out / "validation.h5", "r") as f:
         assert f.attrs["schema"] == "cmgplate.validation"
+        assert f.attrs["software_version"] and "hann2" in f.attrs["settings"]
         assert list(f["gimbal_angle"][()]) == [30.0]
         for key in ("flexible/reaction_load", "flexible/mount_accel", "rigid/reaction_load"):
             for name in ("multibody", "dsm", "complex_error", "amplitude_error", "group_error", "significant"):

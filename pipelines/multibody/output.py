@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from common.files import atomic_h5, atomic_write
+from common.files import atomic_h5, atomic_write, write_root_attrs
 from common.h5layout import Coord, LayoutWriter, Var
 
 from . import ACCEL_LABELS, ACCEL_UNITS, LOAD_LABELS, LOAD_UNITS
@@ -102,14 +102,13 @@ def write_validation_h5(path: str | Path, res: ValidationResults) -> Path:
     values = {"gimbal_angle": res.gimbal_angle_deg, "load": LOAD_LABELS, "acceleration": ACCEL_LABELS}
 
     def fill(f) -> None:
-        f.attrs["schema"] = SCHEMA
-        f.attrs["schema_version"] = SCHEMA_VERSION
-        f.attrs["spin_speed_rpm"] = res.spin_speed_rpm
-        f.attrs["acceptance_relative_error"] = ACCEPTANCE
-        f.attrs["harmonic_convention"] = "x(t) = Re{X exp(i W t)}, t = 0 when the flywheel frame = gimbal frame"
-        f.attrs["frames"] = "plate axes; loads by the CMG on the plate/base, moments about the mount reference point"
-        for k, v in res.attrs.items():
-            f.attrs[k] = v
+        write_root_attrs(f, SCHEMA, SCHEMA_VERSION, {
+            "spin_speed_rpm": res.spin_speed_rpm,
+            "acceptance_relative_error": ACCEPTANCE,
+            "harmonic_convention": "x(t) = Re{X exp(i W t)}, t = 0 when the flywheel frame = gimbal frame",
+            "frames": "plate axes; loads by the CMG on the plate/base, moments about the mount reference point",
+            **res.attrs,
+        })
         w = LayoutWriter(f, {k: (c, np.asarray(values[k])) for k, c in COORDS.items()})
         w.coord_in("/", "gimbal_angle")
         for key, comp in res.comparisons.items():
