@@ -10,12 +10,22 @@ coupled receptance ``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with
 ``np.linalg.pinv`` (vectorized over frequency, as in pyFBS examples) for every
 gimbal angle, then read the interface forces and the mount response off it.
 Both run in this process on the same data; their results are compared.
+
+``--end-to-end`` then times every step of ``python -m pipelines.couple`` on its
+own (import, compute steps, results.h5 with each filter, its SHA-256 for the
+manifest, CSV, each figure) and the whole command in a fresh process with and
+without ``--no-plots``, in wall and CPU seconds (CPU of all processes: on a
+busy machine the comparable figure).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -24,6 +34,7 @@ import numpy as np
 from _machine import load, machine  # noqa: E402  (before the bench folder leaves sys.path)
 
 sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+ROOT = Path(__file__).resolve().parents[1]
 
 import cmg  # noqa: E402
 from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa: E402
@@ -77,6 +88,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
     p.add_argument("--repeat", type=int, default=3, help="runs of each method (best taken; the recipe runs once)")
+    p.add_argument("--end-to-end", action="store_true", help="also time every step of python -m pipelines.couple")
+    p.add_argument("--only-end-to-end", action="store_true", help="skip the compute comparison")
     args = p.parse_args()
     if args.plate.is_file():
         from fem.plate_file import read_plate
@@ -99,6 +112,8 @@ def main() -> None:
     H = H_all[f_all > 0][:, :6, :6]
     W = params.spin_rad_s
     H_spin = rec([W / (2 * np.pi)])[:, :6, :6]
+    if args.only_end_to_end:
+        return end_to_end(args.plate)
     print(f"machine: {machine()} at the start; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
 
     def best(fn):
@@ -122,11 +137,11 @@ def main() -> None:
     def whole(a, b):
         return float(np.abs(a - b).max() / np.abs(b).max())
 
-    print(f"\n{'method':<50s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
+    print(f"\n{'method':<56s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
     for name, t, c in (("closed form (pipelines.cmg_receptance, used by couple)", t_proj, c_proj),
                        ("previous: CMGOnBase on the coupling engine", t_eng, c_eng),
                        ("full coupled matrix, np.linalg.pinv per angle", t_pinv, c_pinv)):
-        print(f"{name:<50s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
+        print(f"{name:<56s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
     print(f"(best of {repeat}, the recipe once; x = time / closed form's; CPU = process time of all threads; "
           f"{load()} at the end)")
     print("\nclosed form vs previous path (max |difference| / max |previous| over the whole array):")
@@ -142,6 +157,68 @@ def main() -> None:
     fl = ref["fund"][0][:, 0] @ cmg.imbalance_load(params)
     print(f"  fundamental flexible loads {np.abs(fund.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e} / "
           f"{np.abs(fund_e.flexible_load[:, 0] - fl).max() / np.abs(fl).max():.1e}")
+    if args.end_to_end:
+        end_to_end(args.plate)
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children."""
+    me, ch = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
+
+
+def _timed(fn):
+    t0, c0 = time.perf_counter(), _cpu()
+    out = fn()
+    return time.perf_counter() - t0, _cpu() - c0, out
+
+
+def _fresh(code: list[str], repeat: int = 2) -> tuple[float, float]:
+    """Best wall and CPU of a fresh Python process running ``code`` (argv after the interpreter)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    runs = [_timed(lambda: subprocess.run([sys.executable, *code], check=True, cwd=ROOT, env=env,
+                                          stdout=subprocess.DEVNULL))[:2] for _ in range(repeat)]
+    return min(r[0] for r in runs), min(r[1] for r in runs)
+
+
+def end_to_end(plate: Path) -> None:
+    """Every step of the couple command on its own, then the command itself."""
+    from common.files import file_sha256
+    from pipelines import couple
+    from pipelines.couple_report import write_csv
+    from pipelines.results_file import COMPRESSIONS, write_results
+
+    print(f"\ncouple end to end, step by step ({load()}):")
+    rows = [("import pipelines.couple (fresh process)", *_fresh(["-c", "import pipelines.couple"])),
+            ("import matplotlib.pyplot after numpy (the figure workers, once)",
+             *(a - b for a, b in zip(_fresh(["-c", "import numpy, matplotlib.pyplot"]), _fresh(["-c", "import numpy"]))))]
+    args = couple.parse_args(["--plate", str(plate), "--quiet"])
+    wall, cpu, (res, steps, tables) = _timed(lambda: couple.run(args))
+    rows.append((f"analysis (couple.run; wall by step: {', '.join(f'{k} {v:.2f}' for k, v in steps.items())})",
+                 wall, cpu))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        for c in COMPRESSIONS:
+            w, cp, path = _timed(lambda: write_results(out / f"results_{c}.h5", res, c))
+            rows.append((f"results.h5, --compress {c} ({path.stat().st_size / 1e6:.1f} MB)", w, cp))
+        rows.append(("SHA-256 of results.h5 for the manifest (in a thread, beside the figures)",
+                     *_timed(lambda: file_sha256(out / "results_none.h5"))[:2]))
+        rows.append(("table5.csv + traditional_error.csv",
+                     *_timed(lambda: (write_csv(out / "t5.csv", tables["table5"]),
+                                      write_csv(out / "te.csv", tables["traditional"])))[:2]))
+        import matplotlib.pyplot  # noqa: F401  (import counted above)
+
+        for func, fargs in couple.figure_jobs(res, out, 0):
+            rows.append((f"figure {fargs[0].name} (one process)", *_timed(lambda: func(*fargs))[:2]))
+    print(f"{'step':<100s} {'wall [s]':>9s} {'CPU [s]':>8s}")
+    for name, w, c in rows:
+        print(f"{name:<100s} {w:9.2f} {c:8.2f}")
+    print("\npython -m pipelines.couple, fresh process, every file (best of 2; CPU of all processes):")
+    for extra in ([], ["--no-plots"]):
+        with tempfile.TemporaryDirectory() as tmp:
+            w, c = _fresh(["-m", "pipelines.couple", "--plate", str(plate.resolve()), "--out", tmp, "--quiet", *extra])
+        print(f"  {' '.join(['couple', *extra]):<22s} wall {w:6.2f} s, CPU {c:6.2f} s")
+    print(f"machine: {machine()} at the end")
 
 
 if __name__ == "__main__":
