@@ -3,7 +3,8 @@
 The xdist-documented pattern for expensive session fixtures: the first
 worker that asks builds the file under a lock in the run's common temporary
 folder; the others wait for the lock and reuse it. Without xdist the folder
-is the run's own base temporary folder. The files are read-only to tests.
+is the run's own base temporary folder. Either way pytest removes it with its
+old runs (it keeps the last three). The files are read-only to tests.
 """
 
 from __future__ import annotations
@@ -15,16 +16,31 @@ from pathlib import Path
 import pytest
 from filelock import FileLock
 
+_RUN_DIR: list[Path] = []  # set once per process by tests/conftest.py (session fixture)
+
 
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Temporary folder common to all workers of this test run (removed with pytest's old runs)."""
+    """Temporary folder common to all workers of this test run."""
     base = tmp_path_factory.getbasetemp()
     return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
 
 
+def use_run_dir(path: Path) -> None:
+    _RUN_DIR[:] = [path]
+
+
+def process_dir(key: str) -> Path:
+    """``<run dir>/<key>_<worker>``: a folder of this test process (for helpers outside fixtures)."""
+    if not _RUN_DIR:
+        raise RuntimeError("tests/_shared.py: the run folder is set by the session fixture in tests/conftest.py")
+    folder = _RUN_DIR[0] / f"{key}_{os.environ.get('PYTEST_XDIST_WORKER', 'main')}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
 def shared_file(tmp_path_factory: pytest.TempPathFactory, key: str, make: Callable[[Path], object]) -> Path:
-    """``<run dir>/<key>/<file>``: ``make(folder)`` returns the path of the file it wrote into ``folder``,
-    called by the first worker only; the others get the same path."""
+    """``<run dir>/shared/<key>/<file>``: ``make(folder)`` returns the path of the file it wrote into
+    ``folder``, called by the first worker only; the others get the same path."""
     folder = run_dir(tmp_path_factory) / "shared" / key
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / ".done"

@@ -11,7 +11,7 @@ import os
 import pytest
 from threadpoolctl import threadpool_limits
 
-from _shared import shared_file
+from _shared import run_dir, shared_file, use_run_dir
 
 from fem.build import build
 from fem.config import PlateConfig
@@ -37,6 +37,12 @@ def pytest_collection_modifyitems(config, items):
         module = item.path.stem
         if module in ONE_WORKER_MODULES:
             item.add_marker(pytest.mark.xdist_group(module))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _run_dir(tmp_path_factory):
+    """This run's temporary folder, for the helpers that build files outside fixtures (tests/_cluster_plate.py)."""
+    use_run_dir(run_dir(tmp_path_factory))
 
 
 @pytest.fixture(scope="session")
