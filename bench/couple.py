@@ -181,6 +181,22 @@ def _fresh(code: list[str], repeat: int = 2) -> tuple[float, float]:
     return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
+def compare_datasets(args, res) -> None:
+    """Every results.h5 dataset of the closed form against the previous path (the engine, forced by declining
+    the closed form as an ill-conditioned case would)."""
+    from unittest import mock
+
+    from pipelines import cmg_receptance, couple
+
+    with mock.patch.object(cmg_receptance, "couple", side_effect=cmg_receptance.FastPathDeclined("bench")):
+        old, _, _ = couple.run(args)
+    print("results.h5 datasets, closed form vs previous path (max |new - old| / max |old|):")
+    for name, a in res.datasets.items():
+        b = old.datasets[name]
+        top = np.nanmax(np.abs(b))
+        print(f"  {name:<40s} {np.nanmax(np.abs(a - b)) / top if top > 0 else np.nanmax(np.abs(a - b)):.1e}")
+
+
 def end_to_end(plate: Path) -> None:
     """Every step of the couple command on its own, then the command itself."""
     from common.files import file_sha256
@@ -194,6 +210,7 @@ def end_to_end(plate: Path) -> None:
              *(a - b for a, b in zip(_fresh(["-c", "import numpy, matplotlib.pyplot"]), _fresh(["-c", "import numpy"]))))]
     args = couple.parse_args(["--plate", str(plate), "--quiet"])
     wall, cpu, (res, steps, tables) = _timed(lambda: couple.run(args))
+    compare_datasets(args, res)
     rows.append((f"analysis (couple.run; wall by step: {', '.join(f'{k} {v:.2f}' for k, v in steps.items())})",
                  wall, cpu))
     with tempfile.TemporaryDirectory() as tmp:
