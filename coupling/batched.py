@@ -16,8 +16,8 @@ the stacked layout.
 - `solve_unpivoted`: the same without row exchanges (2-3x faster on dense
   stacks), with the growth factor that tells which samples to re-solve.
 - `equilibration`: the symmetric scaling ``D A D`` of `coupling._linalg`.
-- `matmul`: products; `transpose_samples` / `entry_major` convert from and to the
-  stacked layout ``[*samples, m, n]``.
+- `transpose_samples` / `entry_major` convert from and to the stacked layout
+  ``[*samples, m, n]`` (where NumPy's own stacked ``matmul`` is fast).
 
 On the 6 x 6 interface stack of the default couple run (57 600 samples, 6
 right-hand sides) `solve_unpivoted` takes 0.15 s of CPU against 0.35 s for
@@ -47,32 +47,6 @@ def _magnitude(a: NDArray) -> NDArray[np.float64]:
     if not np.iscomplexobj(a):
         return np.abs(a)
     return np.abs(a.real) + np.abs(a.imag)
-
-
-def matmul(A: NDArray, B: NDArray, out: NDArray | None = None) -> NDArray:
-    """``C[i, k] = sum_j A[i, j] B[j, k]`` per sample; ``A [m, n, ...]``, ``B [n, k, ...]`` broadcast over samples.
-
-    Entries of ``A`` that are zero in every sample (e.g. the zeros of a rotation
-    matrix) are skipped when ``A`` is real.
-    """
-    m, n = A.shape[:2]
-    k = B.shape[1]
-    shape = np.broadcast_shapes(A.shape[2:], B.shape[2:])
-    dtype = np.result_type(A, B)
-    if out is None:
-        out = np.empty((m, k) + shape, dtype=dtype)
-    nonzero = np.ones((m, n), dtype=bool) if np.iscomplexobj(A) else np.any(A != 0, axis=tuple(range(2, A.ndim)))
-    tmp = np.empty((k,) + shape, dtype=dtype)
-    for i in range(m):
-        cols = np.flatnonzero(nonzero[i])
-        if cols.size == 0:
-            out[i] = 0
-            continue
-        np.multiply(A[i, cols[0]], B[cols[0]], out=out[i])
-        for j in cols[1:]:
-            np.multiply(A[i, j], B[j], out=tmp)
-            out[i] += tmp
-    return out
 
 
 def equilibration(A: NDArray) -> NDArray[np.float64]:

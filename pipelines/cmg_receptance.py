@@ -44,6 +44,7 @@ from threadpoolctl import threadpool_limits
 
 import cmg
 from common.dynamics import dynamic_stiffness_entry_major as dynamic_stiffness
+from common.dofs import point_labels
 from common.rotations import point_transfer, skew
 from coupling import batched as bt
 
@@ -65,8 +66,7 @@ def _check(estimate: NDArray, what: str) -> None:
 
 
 def _solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
-    """``A^-1 B`` for stacked ``A [n, m, m]``, ``B [n, m, k]`` (or entry-major when ``A.ndim == 3`` and
-    ``entry`` layout is passed in by `_solve_entry_major`); equilibrated, checked."""
+    """``A^-1 B`` for stacked ``A [n, m, m]``, ``B [n, m, k]``: `_solve_entry_major` on the entry-major copies."""
     return bt.transpose_samples(_solve_entry_major(bt.entry_major(A), bt.entry_major(B), what))
 
 
@@ -161,6 +161,11 @@ class _CMGSide:
     def __init__(self, params: cmg.CMGParams, omega: NDArray, spin, forces: NDArray | None):
         n = omega.size
         part = cmg.flywheel_gimbal_part(params, spin)
+        bracket = cmg.bracket_part(params)
+        if (sorted(part.dof_labels) != sorted(point_labels("flywheel", "gimbal"))
+                or bracket.dof_labels != point_labels("bracket_c1")
+                or set(bracket.rigid_points) != {"bracket_c2"}):
+            raise FastPathDeclined("the CMG parts are not the flywheel-gimbal / bracket topology written out here")
         labels = part.dof_labels
         fw = np.array([labels.index(f"flywheel+{d}") for d in cmg.DIRECTIONS])
         g = np.array([labels.index(f"gimbal+{d}") for d in cmg.DIRECTIONS])
@@ -175,9 +180,6 @@ class _CMGSide:
         self.P = Yg[:, :, g] + bt.transpose_samples(Gamma)
         Ygf = np.ascontiguousarray(Yg[:, :, fw])
         self.b = Ygf if forces is None else Ygf @ forces[:, :, None]
-        bracket = cmg.bracket_part(params)
-        if bracket.dof_labels != tuple(f"bracket_c1+{d}" for d in cmg.DIRECTIONS):
-            raise FastPathDeclined(f"bracket DOFs {bracket.dof_labels}")
         Zb = dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G)
         Y = bt.transpose_samples(_solve_entry_major(Zb, eye, "bracket"))
         Tr = point_transfer(bracket.rigid_points["bracket_c2"])  # u_c2 = T u_c1

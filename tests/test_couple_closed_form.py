@@ -168,3 +168,17 @@ def test_results_file_compression_round_trip(tmp_path, compression, h5_filter):
     assert np.array_equal(back.datasets["flexible/load_transfer"], big)
     with pytest.raises(ValueError, match="compression"):
         write_results(tmp_path / "x.h5", res, "zstd")
+
+
+def test_other_part_topologies_go_to_the_engine(plate, monkeypatch):
+    """A bracket with one more rigid point is not the topology written out: the engine couples it."""
+    p = cmg.CMGParams.default()
+    make = cmg.bracket_part
+    monkeypatch.setattr(cmg, "bracket_part", lambda params: replace(
+        make(params), rigid_points={**make(params).rigid_points, "sensor": np.array([0.05, 0.0, 0.0])}))
+    f = np.array([10.0, 100.0])
+    H = plate.receptance(f)[:, :6, :6]
+    with pytest.raises(cmg_receptance.FastPathDeclined, match="topology"):
+        cmg_receptance.couple(p, np.array([0.0]), f, p.spin_rad_s, H)
+    assert np.array_equal(transfers(p, np.array([0.0]), f, H).flexible_load,
+                          transfers(p, np.array([0.0]), f, H, method="engine").flexible_load)
