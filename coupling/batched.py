@@ -154,23 +154,22 @@ def solve_unpivoted(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], NDA
     m, n = M.shape[0], M.shape[2]
     k = M.shape[1] - m
     a_max = _magnitude(M[:, :m]).reshape(m * m, n).max(axis=0)
-    u_max = np.zeros(n)
     inv_pivot = np.empty((m, n), dtype=np.complex128)
-    pivot_mag = np.empty((m, n))
     tmp = np.empty((m - 1, m + k - 1, n), dtype=np.complex128)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for j in range(m):
-            np.maximum(u_max, _magnitude(M[j, j:m]).max(axis=0), out=u_max)
-            pivot_mag[j] = _magnitude(M[j, j])
             np.divide(1.0, M[j, j], out=inv_pivot[j])
             if j < m - 1:
                 l = M[j + 1:, j] * inv_pivot[j]
                 t = tmp[: m - j - 1, : m + k - j - 1]
                 np.multiply(l[:, None], M[j, None, j + 1:], out=t)
                 M[j + 1:, j + 1:] -= t
-        X = _back_substitute(M, inv_pivot)
-        growth = u_max / a_max
+        iu, ju = np.triu_indices(m)  # row j of U is final after step j: measure all of U at once
+        u = _magnitude(M[iu, ju])  # [m (m + 1) / 2, n]
+        growth = u.max(axis=0) / a_max
+        pivot_mag = u[iu == ju]
         ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
+        X = _back_substitute(M, inv_pivot)
     growth[~np.isfinite(growth)] = np.inf
     ratio[~np.isfinite(ratio)] = np.inf
     return X.reshape((m, k) + samples), growth.reshape(samples), ratio.reshape(samples)
