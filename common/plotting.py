@@ -265,14 +265,16 @@ class FigureWriter:
     a second of CPU) and then forks the other workers from itself, so
     matplotlib is imported once and every worker starts with it loaded; jobs
     (pickled: module-level functions, small arguments) go to whichever worker
-    is free, in submission order. ``workers <= 1`` draws in this process at
-    `wait`.
+    is free, in submission order. ``workers <= 1`` (or no fork here, or
+    ``CMGPLATE_SERIAL=1``) draws in this process at `wait`.
     """
 
     def __init__(self, workers: int | None = None):
         n = workers if workers is not None else min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
                                                    else (os.cpu_count() or 1))
-        self.workers = max(1, n)
+        from .background import fork_available
+
+        self.workers = max(1, n) if fork_available() else 1  # CMGPLATE_SERIAL=1: everything in this process
         self._jobs: list[FigureJob] = []
         self._leader = None
         self._stopped = False
