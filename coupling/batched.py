@@ -20,10 +20,12 @@ the stacked layout.
   ``[*samples, m, n]`` (where NumPy's own stacked ``matmul`` is fast).
 
 On the 6 x 6 interface stack of the default couple run (57 600 samples, 6
-right-hand sides) `solve_unpivoted` takes 0.15 s of CPU against 0.35 s for
-``np.linalg.solve`` (one LAPACK call per sample), 1.4 % of the samples have
-a growth factor above 10 and are re-solved with LAPACK, and the others agree
-with LAPACK to 3e-12 (measured at load 4-5 on the 2-core Xeon).
+right-hand sides, one BLAS thread, load 6 on the 2-core Xeon)
+`solve_unpivoted` takes 0.135 s of CPU, 0.139 s with the re-solves (1.5 %
+of the samples have a growth factor above 10 and are re-solved with
+LAPACK), against 0.18 s for ``np.linalg.solve`` (one LAPACK call per
+sample; 0.35 s in an earlier run at load 4-5); the results agree with
+LAPACK's to 6.7e-13 per sample.
 """
 
 from __future__ import annotations
