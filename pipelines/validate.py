@@ -36,11 +36,11 @@ from fem.plate_file import PlateFileError, read_plate
 from . import estimate
 from .multibody.compare import compare
 from .multibody.fft import WINDOWS, select_record
-from .multibody.model import IntegrationSettings, exudyn_version
+from .multibody.model import IntegrationSettings, TimeHistory, exudyn_version, simulate
 from .multibody.output import ValidationResults, summary_text, write_csv, write_validation_h5
 from .multibody.plate_body import PlateSuperelement, plate_superelement
 from .multibody.plots import plot_versus_angle
-from .multibody.runner import AngleResult, run_angle
+from .multibody.runner import AngleResult, angle_result
 from .results_file import CoupleResults, read_results
 
 DEFAULT_PLATE = Path("out/plate.h5")
@@ -76,7 +76,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         "hann with --duration 4 --settle 1 is the earlier setting)")
     p.add_argument("--step", type=float, default=_D.step_s,
                    help=f"fixed integration step [s], an integer fraction of 1/2048 s (default 2^-15 = {_D.step_s:.6g})")
-    p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: one per core, at most one per angle)")
+    p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: one per core, at most one per run; two runs per angle)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
     p.add_argument("--allow-mismatch", action="store_true",
                    help="warn instead of stopping when the plate file or CMG parameters differ from the couple run")
@@ -152,30 +152,31 @@ def select_angles(text: str | None, available: np.ndarray) -> np.ndarray:
     return np.array(idx)
 
 
-def _job(args: tuple) -> AngleResult:
-    return run_angle(*args)
+def _simulate(task: tuple) -> TimeHistory:
+    params, theta_deg, plate, settings = task
+    return simulate(params, np.deg2rad(theta_deg), plate, settings)
 
 
 def run_all(params: cmg.CMGParams, theta_deg: np.ndarray, se: PlateSuperelement, settings: IntegrationSettings,
             jobs: int, quiet: bool) -> list[AngleResult]:
-    """All angles (in parallel processes when jobs > 1), in the order given."""
-    tasks = [(params, float(t), se, settings) for t in theta_deg]
-    bar = tqdm(total=len(tasks), desc="validate (multibody)", unit="angle", disable=quiet)
+    """All angles, in the order given: the flexible-plate and the rigid-base run of every angle are
+    separate tasks for ``jobs`` processes (so one angle also keeps two cores busy)."""
+    tasks = [(params, float(t), plate, settings) for t in theta_deg for plate in (se, None)]
+    bar = tqdm(total=len(tasks), desc="validate (multibody)", unit="run", disable=quiet)
     try:
+        runs = []
         if jobs <= 1:
-            out = []
             for task in tasks:
-                out.append(_job(task))
+                runs.append(_simulate(task))
                 bar.update()
-            return out
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            out = []
-            for r in pool.map(_job, tasks):
-                out.append(r)
-                bar.update()
-            return out
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for r in pool.map(_simulate, tasks):
+                    runs.append(r)
+                    bar.update()
     finally:
         bar.close()
+    return [angle_result(params, float(t), runs[2 * k], runs[2 * k + 1], settings) for k, t in enumerate(theta_deg)]
 
 
 def assemble(params: cmg.CMGParams, theta_deg: np.ndarray, runs: list[AngleResult], dsm: dict[str, np.ndarray],
@@ -264,7 +265,7 @@ def run(args: argparse.Namespace, ready=None) -> tuple[ValidationResults, dict[s
         ready()
 
     t0 = time.perf_counter()
-    jobs = args.jobs if args.jobs > 0 else min(os.cpu_count() or 1, len(theta_deg))
+    jobs = args.jobs if args.jobs > 0 else min(os.cpu_count() or 1, 2 * len(theta_deg))
     runs = run_all(params, theta_deg, se, settings, jobs, args.quiet)
     t["multibody"] = time.perf_counter() - t0
     out = assemble(params, theta_deg, runs, dsm, diagnostics, attrs)

@@ -13,7 +13,7 @@ from .fft import Record, harmonic_amplitude, select_record
 from .model import IntegrationSettings, TimeHistory, simulate
 from .plate_body import PlateSuperelement
 
-__all__ = ["AngleResult", "run_angle"]
+__all__ = ["AngleResult", "angle_result", "run_angle"]
 
 
 @dataclass(frozen=True)
@@ -39,15 +39,12 @@ def _spin_deviation(h: TimeHistory, rec: Record, w: float) -> float:
     return float(np.max(np.abs(h.spin_rate[rec.start : rec.stop] - w)) / w)
 
 
-def run_angle(
-    params: CMGParams, theta_deg: float, plate: PlateSuperelement, settings: IntegrationSettings
+def angle_result(
+    params: CMGParams, theta_deg: float, flex: TimeHistory, rigid: TimeHistory, settings: IntegrationSettings
 ) -> AngleResult:
-    """Both runs at gimbal angle theta [deg]; amplitudes by :func:`.fft.harmonic_amplitude`
-    with ``settings.window``."""
+    """The W harmonics of the flexible-plate and rigid-base runs at gimbal angle theta [deg]
+    (:func:`.fft.harmonic_amplitude` with ``settings.window``)."""
     w = params.spin_rad_s
-    th = np.deg2rad(theta_deg)
-    flex = simulate(params, th, plate, settings)
-    rigid = simulate(params, th, None, settings)
     rec = select_record(flex.t, w, settings.settle_s)
     win = settings.window
     if rigid.t.size != flex.t.size:
@@ -62,3 +59,13 @@ def run_angle(
         spin_deviation=max(_spin_deviation(flex, rec, w), _spin_deviation(rigid, rec, w)),
         wall_s={"flexible": flex.wall_s, "rigid": rigid.wall_s},
     )
+
+
+def run_angle(
+    params: CMGParams, theta_deg: float, plate: PlateSuperelement, settings: IntegrationSettings
+) -> AngleResult:
+    """Both runs at gimbal angle theta [deg], one after the other, and their W harmonics."""
+    th = np.deg2rad(theta_deg)
+    flex = simulate(params, th, plate, settings)
+    rigid = simulate(params, th, None, settings)
+    return angle_result(params, theta_deg, flex, rigid, settings)
