@@ -3,9 +3,12 @@
 For each mesh, in its own subprocess (so that peak memory is per run), and
 in the same invocation:
 
-- ``cholmod``: the build as shipped with the sparse Cholesky (cholespy), one
-  factorization of ``K - sigma M`` shared by the eigen solve, the static
-  solutions and the Craig-Bampton reduction;
+- ``pardiso``, ``cholmod``: the build as shipped with a sparse Cholesky (MKL
+  PARDISO through ``fem/pardiso.py``, or CHOLMOD from cholespy; whichever are
+  installed), one factorization of ``K - sigma M`` shared by the eigen solve,
+  the static solutions and the Craig-Bampton reduction (which runs in a
+  forked child beside the eigen solve: the CB column is its own time, ``solve``
+  counts only the wait for it);
 - ``superlu``: the same algorithm with the SuperLU fallback (symmetric mode);
 - ``baseline``: the previous recipe, a general SuperLU (COLAMD) factorization
   for each of the eigen solve, the static solve and the Craig-Bampton
@@ -71,7 +74,7 @@ def mixed_mesh_overrides() -> list[str]:
                  file_format="gmsh22", binary=False)
     return ['geometry.kind="mesh"', f'geometry.mesh_file="{path}"']
 BASELINE_MESHES = ("coarse", "default")
-STEPS = ("assembly", "factorization", "eigen", "frf", "craig_bampton")
+STEPS = ("assembly", "factorization", "eigen", "frf", "craig_bampton", "craig_bampton_wait")
 
 
 def baseline_build(cfg):
@@ -151,7 +154,7 @@ def one(name: str, method: str, out: str) -> dict:
         from fem.build import build
 
         res = build(cfg)
-        model, modes, H, cb, t = res.model, res.modes, res.H, res.craig_bampton, res.timings
+        model, modes, H, cb, t = res.model, res.modes, res.H, res.craig_bampton, dict(res.timings)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     with open(out, "wb") as f:
         pickle.dump({"f": modes.frequency_hz, "H": H, "Kbb": cb.K_bb, "Mbb": cb.M_bb, "Mbq": np.abs(cb.M_bq),
@@ -223,15 +226,21 @@ def main() -> None:
                     results[name, method] = pickle.load(f)
     print(f"\n{'mesh':<8s} {'method':<9s} {'DOFs':>7s} {'modes':>5s} {'assembly':>9s} {'factor':>7s} {'eigen':>7s} "
           f"{'FRF':>6s} {'CB':>6s} {'solve':>7s} {'speed-up':>8s} {'peak MB':>8s}")
+
+    def solve_wall(r: dict) -> float:  # the CB child's time counts only as the wait for it
+        cb = r["t_craig_bampton_wait"] if r["method"] != "baseline" else r["t_craig_bampton"]
+        return r["t_factorization"] + r["t_eigen"] + r["t_frf"] + cb
+
     for r in rows:
-        solve = sum(r[f"t_{k}"] for k in STEPS[1:])
+        solve = solve_wall(r)
         base = next((b for b in rows if b["name"] == r["name"] and b["method"] == "baseline"), None)
-        ratio = f"{sum(base[f't_{k}'] for k in STEPS[1:]) / solve:7.1f}x" if base else "       -"
+        ratio = f"{solve_wall(base) / solve:7.1f}x" if base else "       -"
         print(f"{r['name']:<8s} {r['method']:<9s} {r['dofs']:7d} {r['modes']:5d} {r['t_assembly']:9.2f} "
               f"{r['t_factorization']:7.2f} {r['t_eigen']:7.2f} {r['t_frf']:6.2f} {r['t_craig_bampton']:6.2f} "
               f"{solve:7.2f} {ratio} {r['peak_MB']:8.0f}")
-    print("(wall seconds; solve = factor + eigen + FRF + CB, speed-up of solve against the baseline on the same mesh;"
-          " baseline: no separate factor column, its factorizations are inside eigen/FRF/CB)")
+    print("(wall seconds; solve = factor + eigen + FRF + CB (for ours the wait for the CB child, which runs beside the"
+          " eigen solve), speed-up of solve against the baseline on the same mesh; baseline: no separate factor"
+          " column, its factorizations are inside eigen/FRF/CB)")
     print(f"{load()} at the end")
     print("\nlargest relative differences between the methods (same mesh):")
     for name in meshes:

@@ -157,7 +157,10 @@ def normal_modes(
         enough = n_rigid < len(vals) and len(vals) - n_rigid >= min_modes and f_top >= cutoff_hz
         if enough or k >= k_max:
             break
-        k = min(2 * k, k_max)
+        if f_top >= cutoff_hz and 0 < n_rigid < len(vals):  # short only of flexible modes (rigid-body modes counted)
+            k = min(n_rigid + min_modes, k_max)
+        else:
+            k = min(2 * k, k_max)
     if n_rigid == len(vals):
         raise ValueError(f"no flexible mode among the {len(vals)} lowest: the plate has no stiffness")
     vals = vals.copy()
