@@ -28,8 +28,8 @@ TEMP_TF, TEMP_F = 1740.0, 10.4e3
 KEPT_TS, TEMP_TS, TEMP_S = 3 * 6 * 16, 970.0, 8.8e3
 MODES_T = 320e3
 BLOCK_BYTES = 256 * 2**20  # temporaries of one frequency block
-SECONDS_TF = 1.2e-4  # transfers, per angle and frequency (unloaded 2-core machine)
-SECONDS_TS = 1.1e-4
+SECONDS_TF = 1.5e-5  # transfers, per angle and frequency (closed form, wall at load 5-6 on the 2-core Xeon)
+SECONDS_TS = 1.5e-5
 SECONDS_T = 0.04
 
 
