@@ -4,8 +4,8 @@
 as it is (large arrays, sparse factorizations held by C libraries: nothing is
 pickled on the way in) and sends back only ``fn``'s return value, pickled
 through a pipe. `result` waits for it, or re-raises the child's exception.
-Where fork is unavailable (not POSIX), or with the environment variable
-``CMGPLATE_SERIAL=1``, the call runs in the caller at construction, so
+Where fork is unavailable (not POSIX, or a daemonic process such as a Dask
+worker), or with the environment variable ``CMGPLATE_SERIAL=1``, the call runs in the caller at construction, so
 results never depend on it. `common.plotting.FigureWriter` is the pool for
 figure jobs whose arguments are small enough to pickle.
 
@@ -28,8 +28,14 @@ SERIAL_ENV = "CMGPLATE_SERIAL"
 
 
 def fork_available() -> bool:
-    """True when calls can run in forked children here (POSIX fork, not switched off by ``CMGPLATE_SERIAL``)."""
-    return hasattr(os, "fork") and os.environ.get(SERIAL_ENV, "").strip() not in ("1", "true", "yes")
+    """True when calls can run in forked children here.
+
+    Needs POSIX fork, not switched off by ``CMGPLATE_SERIAL``, and a
+    non-daemonic process: a daemonic one (a Dask worker, a multiprocessing
+    pool worker) may not have children, so its calls run in the caller.
+    """
+    return (hasattr(os, "fork") and os.environ.get(SERIAL_ENV, "").strip() not in ("1", "true", "yes")
+            and not mp.current_process().daemon)
 
 
 _preloads: list[threading.Thread] = []

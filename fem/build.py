@@ -18,7 +18,7 @@ from .modal import Modes, membrane_energy_fraction, mode_kinds, normal_modes
 from .model import PlateModel
 from .mounts import node_mesh_size
 from .response_points import ResponseFRF, rename_footprint_error, synthesize
-from .solvers import ShiftInvert, SingularStiffness
+from .solvers import ShiftInvert, SingularStiffness, one_blas_thread
 
 
 @dataclass
@@ -223,13 +223,16 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
     min_modes = config.modes.min_modes
     # the Craig-Bampton constraint and fixed-interface modes need no free-plate result: a forked child
     # computes them from the same factorization while this process solves the free modes and the FRF
-    cb_job = ForkedCall(fixed_interface_parts, si, model.mount_dofs, cutoff, min_modes) if mounts else None
-    try:
-        return _modes_frf_cb(config, model, si, cb_job, mounts, points, t, notes, node_h)
-    except BaseException:
-        if cb_job is not None:
-            cb_job.cancel()
-        raise
+    # one BLAS thread for every dense product from here on (the child inherits it): the rounding, and so
+    # the plate file bit for bit, does not depend on the thread count (a Dask worker runs with one)
+    with one_blas_thread():
+        cb_job = ForkedCall(fixed_interface_parts, si, model.mount_dofs, cutoff, min_modes) if mounts else None
+        try:
+            return _modes_frf_cb(config, model, si, cb_job, mounts, points, t, notes, node_h)
+        except BaseException:
+            if cb_job is not None:
+                cb_job.cancel()
+            raise
 
 
 def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, cb_job: ForkedCall | None, mounts: list,

@@ -217,8 +217,9 @@ values = [5000.0, 6000.0]
     own_cache = tmp_path / "cache"
     shutil.copytree(cache, own_cache)
     spec = load_spec(write_study(tmp_path, "plates", body))
-    run = run_study(spec, tmp_path / "o1", cache=own_cache, workers=2, progress=False, processes=False)
-    assert (run.n_done, run.n_plates_built) == (4, 1)  # damping 0.01 is the cached plate
+    # worker processes (daemonic: the plate build inside them cannot fork its Craig-Bampton child)
+    run = run_study(spec, tmp_path / "o1", cache=own_cache, workers=2, progress=False, processes=True)
+    assert (run.n_done, run.n_failed, run.n_plates_built) == (4, 0, 1)  # damping 0.01 is the cached plate
     run2 = run_study(spec, tmp_path / "o2", cache=own_cache, workers=1, progress=False, processes=False)
     assert (run2.n_done, run2.n_plates_built) == (4, 0)
     a, b = load_study(run.store_path)["data"], load_study(run2.store_path)["data"]
