@@ -124,12 +124,13 @@ def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
     their estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
     """
     y, growth, estimate = bt.solve_unpivoted(S, rhs)
-    redo = np.nonzero(growth > GROWTH_LIMIT)
-    if redo[0].size:
-        ys = np.linalg.solve(np.moveaxis(S[:, :, redo[0], redo[1]], -1, 0), np.moveaxis(rhs[:, :, redo[0], redo[1]], -1, 0))
-        y[:, :, redo[0], redo[1]] = np.moveaxis(ys, 0, -1)
+    t, f = np.nonzero(growth > GROWTH_LIMIT)
+    if t.size:
+        S_r, rhs_r = np.moveaxis(S[:, :, t, f], -1, 0), np.moveaxis(rhs[:, :, t, f], -1, 0)  # stacked [redo, 6, .]
+        ys = np.linalg.solve(S_r, rhs_r)
+        y[:, :, t, f] = np.moveaxis(ys, 0, -1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            estimate[redo] = np.nan_to_num(_size(ys) / _size(np.moveaxis(rhs[:, :, redo[0], redo[1]], -1, 0)), nan=np.inf)
+            estimate[t, f] = np.nan_to_num(_size(ys) / _size(rhs_r), nan=np.inf)
     return y, estimate
 
 
@@ -141,12 +142,40 @@ def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArra
     return (coef @ terms.view(np.float64).reshape(K, -1)).view(np.complex128).reshape((coef.shape[0],) + rest)
 
 
+def _row_selection(R: NDArray) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """``(col, val)`` with ``R x = val * x[col]`` for a matrix with at most one nonzero per row (val 0: zero row)."""
+    if np.any(np.count_nonzero(R, axis=1) > 1):
+        raise ValueError("rotation term with more than one nonzero per row")
+    col = np.argmax(R != 0, axis=1)
+    return col, R[np.arange(R.shape[0]), col]
+
+
 def _rotated(X: NDArray) -> NDArray[np.complex128]:
-    """The terms of ``R X R^T`` [6, n, 6, 6] for `_angle_coefficients`' ``[1, cos, sin, cos^2, cos sin, sin^2]``."""
-    R0, Rc, Rs = rotation_terms()
-    left = [R0 @ X, Rc @ X, Rs @ X]
-    s0, sc, ss = ([a @ R.T for R in (R0, Rc, Rs)] for a in left)
-    return np.stack([s0[0], s0[1] + sc[0], s0[2] + ss[0], sc[1], sc[2] + ss[1], ss[2]])
+    """The terms of ``R X R^T`` for `_angle_coefficients`' ``[1, cos, sin, cos^2, cos sin, sin^2]``, entry-major:
+    ``[6, 6, 6 terms, n]`` from ``X [6, 6, n]``. Each rotation term has one nonzero per row (a signed selection),
+    so ``R_a X R_b^T`` is a gather of rows and columns, scaled."""
+    sel = [_row_selection(R) for R in rotation_terms()]
+
+    def term(a, b):
+        (ca, va), (cb, vb) = sel[a], sel[b]
+        return X[ca][:, cb] * (va[:, None] * vb[None, :])[:, :, None]
+
+    out = np.empty(X.shape[:2] + (6,) + X.shape[2:], dtype=np.complex128)
+    out[:, :, 0] = term(0, 0)
+    out[:, :, 1] = term(0, 1) + term(1, 0)
+    out[:, :, 2] = term(0, 2) + term(2, 0)
+    out[:, :, 3] = term(1, 1)
+    out[:, :, 4] = term(1, 2) + term(2, 1)
+    out[:, :, 5] = term(2, 2)
+    return out
+
+
+def _rotated_vectors(b: NDArray) -> NDArray[np.complex128]:
+    """The terms of ``R b`` for ``[1, cos, sin]``, entry-major ``[6, k, 3, n]`` from ``b [6, k, n]``."""
+    out = np.empty(b.shape[:2] + (3,) + b.shape[2:], dtype=np.complex128)
+    for t, (c, v) in enumerate(_row_selection(R) for R in rotation_terms()):
+        out[:, :, t] = b[c] * v[:, None, None]
+    return out
 
 
 def _size(a: NDArray) -> NDArray[np.float64]:
@@ -220,10 +249,9 @@ def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid):
         d = _group_scaling(side.P, Q)  # [n, 6]
         dd = d[:, :, None] * d[:, None, :]
         b = side.b * d[:, :, None]
-        S_terms = _rotated(side.P * dd)
-        S_terms[0] += Q * dd
-        S_terms = np.ascontiguousarray(S_terms.transpose(2, 3, 0, 1))  # entry-major [6, 6, 6 terms, n]
-        rhs_terms = np.stack([R @ b for R in (R0, Rc, Rs)]).transpose(2, 3, 0, 1).copy()  # [6, k, 3, n]
+        S_terms = _rotated(bt.entry_major(side.P * dd))  # entry-major [6, 6, 6 terms, n]
+        S_terms[:, :, 0] += bt.entry_major(Q * dd)
+        rhs_terms = _rotated_vectors(bt.entry_major(b))  # [6, k, 3, n]
         L = lam1 * d[:, None, :]  # mount load per scaled joint load [n, 6, 6]
         A = (H @ lam1) * (-(omega**2)[:, None, None] * d[:, None, :])  # mount acceleration per scaled joint load
         flex_load = np.empty((T, n, 6, k), dtype=np.complex128)
@@ -240,5 +268,6 @@ def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid):
     if rigid:
         lam1r = _solve(side.Y22, side.Y21, "bracket on the rigid base")
         mu = _solve(side.P, side.b, "gimbal joint on the rigid base")
-        rigid_load = _combine(c3, np.stack([lam1r @ (R @ mu) for R in (R0, Rc, Rs)]))
+        terms = [lam1r @ (v[:, None] * mu[:, c]) for c, v in map(_row_selection, (R0, Rc, Rs))]  # lambda1 R_t mu
+        rigid_load = _combine(c3, np.stack(terms))
     return flex_load, flex_acc, rigid_load
