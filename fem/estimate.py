@@ -14,7 +14,7 @@ Peak memory of the build (bytes beyond the running interpreter) is modelled as
 with ``P`` reference points, ``F`` frequencies, ``m`` modes (``modes.min_modes``
 for the estimate). The coefficients are fitted to measured peaks
 (``bench/memory.py`` re-measures them against this model). Time: a power law
-in ``n_dof`` through the default build on an unloaded 2-core machine.
+in ``n_dof`` fitted to ``bench/scale.py`` on the shared 2-core machine (load about 6).
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from .config import PlateConfig
 N_REF = 26145  # field DOFs of the default plate (before constraints)
 PEAK_BYTES_PER_DOF = 8.1e3  # at N_REF; fitted to 5k-39k DOF builds (CHOLMOD factor), within 10 %
 PEAK_EXPONENT = -0.05
-SECONDS_REF = 27.0  # default build on the (shared, loaded) 2-core development machine
-SECONDS_EXPONENT = 1.23
+SECONDS_REF = 9.0  # default build (compute) on the shared 2-core development machine at load ~6 (bench/scale.py)
+SECONDS_EXPONENT = 0.9  # fitted over 22 k - 1 M DOFs there (PARDISO; 1 M DOFs: 273 s)
 ELEMENT_BYTES = 2.0e3  # per element: connectivity, quadrature data (mesh step)
 
 
