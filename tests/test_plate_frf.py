@@ -1,5 +1,7 @@
 """Modal superposition + residual flexibility against the direct harmonic solve."""
 
+from functools import lru_cache
+
 import numpy as np
 import pytest
 
@@ -10,15 +12,17 @@ from fem.frf import Damping, direct_frf, modal_frf
 SPOT_HZ = np.array([0.0, 37.5, 100.0, 155.25, 217.0, 300.0])
 
 
+@lru_cache(maxsize=2)
 def _coarse(model="modal_ratio"):
-    return PlateConfig.load(overrides=[
+    """Build of a coarse default plate with damping ``model`` (shared by the tests of this module; read only)."""
+    return build(PlateConfig.load(overrides=[
         "mesh.element_size=0.1", "mesh.edge_size=0.02", "frequency.step_hz=25.0", f'damping.model="{model}"',
-    ])
+    ]))
 
 
 @pytest.mark.parametrize("model", ["modal_ratio", "loss_factor"])
 def test_modal_plus_residual_matches_direct_solve(model):
-    res = build(_coarse(model))
+    res = _coarse(model)
     m = res.model
     d = m.mount_dofs
     w = 2 * np.pi * SPOT_HZ
@@ -43,7 +47,7 @@ def test_modal_plus_residual_matches_direct_solve(model):
 
 
 def test_receptance_is_reciprocal_and_passive():
-    res = build(_coarse())
+    res = _coarse()
     m = res.model
     w = 2 * np.pi * SPOT_HZ[1:]
     Hd = direct_frf(m.Kr, m.Mr, m.mount_dofs, w, res.damping, res.modes)

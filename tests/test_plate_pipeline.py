@@ -105,7 +105,9 @@ def test_reader_rejects_foreign_and_wrong_version(tmp_path, built):
 def test_meshes_from_files_load_and_solve(mesh, center, extra):
     cfg = PlateConfig.load(overrides=[
         'geometry.kind="mesh"', f'geometry.mesh_file="{MESHES / mesh}"', f"mounts.0.center={center}",
-        "frequency.step_hz=50.0", *extra,
+        # few frequencies and modes: the checks below hold for any mode count (the residual makes the 0 Hz FRF
+        # the static receptance)
+        "frequency.step_hz=50.0", "modes.min_modes=6", "modes.cutoff_factor=1.0", *extra,
     ])
     res = build(cfg)
     m = res.model
