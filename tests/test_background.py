@@ -47,3 +47,20 @@ def test_preload_finishes_before_a_fork():
     background.preload(lambda: done.append(sum(range(10**6))))
     job = ForkedCall(len, done)  # the fork waits for the preload, so the child sees its result
     assert job.result() == 1 and done
+
+
+def _in_daemon(q):
+    q.put(ForkedCall(os.getpid).result() == os.getpid())
+
+
+@pytest.mark.skipif(not fork_available(), reason="no fork here")
+def test_daemonic_process_runs_the_call_itself():
+    """A daemonic process (e.g. a Dask worker) may not have children: the call runs inline there."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    p = ctx.Process(target=_in_daemon, args=(q,), daemon=True)
+    p.start()
+    assert q.get(timeout=60) is True
+    p.join(timeout=60)
