@@ -84,6 +84,7 @@ class PardisoCholesky:
         self._iparm = np.zeros(64, dtype=np.int32)
         self._iparm[0] = 1  # the settings below, MKL's defaults for the rest
         self._iparm[1] = 2  # nested-dissection ordering (METIS)
+        self._iparm[17] = -1  # report the factor's nonzeros
         self._iparm[34] = 1  # zero-based indices
         self._factored = False
         self._call(12, np.zeros((self.n, 1), order="F"))  # analysis + numerical factorization

@@ -73,7 +73,11 @@ def test_bad_backend():
 
 
 @pytest.mark.skipif("pardiso" not in available_backends(), reason="MKL not installed")
-def test_pardiso_refuses_indefinite_matrix():
+def test_pardiso_refuses_indefinite_matrix(small_model):
+    from fem.pardiso import PardisoCholesky
+
+    S = (small_model.Kr - SHIFT * small_model.Mr).tocsc()
+    assert PardisoCholesky(S).factor_nnz >= sp.triu(S).nnz  # the factor holds at least the matrix's triangle
     A = sp.diags([2.0, -1.0, 3.0]).tocsc()
     with pytest.raises(np.linalg.LinAlgError, match="PARDISO"):
         SPDFactor(A, "pardiso")
