@@ -6,8 +6,9 @@ pickled on the way in) and sends back only ``fn``'s return value, pickled
 through a pipe. `result` waits for it, or re-raises the child's exception.
 Where fork is unavailable (not POSIX, or a daemonic process such as a Dask
 worker), or with the environment variable ``CMGPLATE_SERIAL=1``, the call
-runs in the caller at construction, so results never depend on it. `common.plotting.FigureWriter` is the pool for
-figure jobs whose arguments are small enough to pickle.
+runs in the caller at construction, so results never depend on it.
+`common.plotting.FigureWriter` is the pool for figure jobs whose arguments
+are small enough to pickle.
 
 `preload(fn)` runs ``fn`` (an import a later child will need, e.g. matplotlib)
 in a thread of this process now; every `ForkedCall` first waits for the
