@@ -143,10 +143,10 @@ def test_modes_only_plate_flags_in_plane_modes_and_couple_refuses(tmp_path, caps
     assert not (tmp_path / "c").exists() or not any((tmp_path / "c").iterdir())
 
 
-def test_identical_builds_give_identical_arrays(tmp_path):
+def test_identical_builds_give_identical_arrays(tmp_path, free_build):
     """Fixed Lanczos start vector + eigenspace sign/basis rule: bitwise-equal rebuilds, symmetric shapes included."""
     cfg = PlateConfig.load(overrides=FREE)  # free plate: a 6-fold rigid-body eigenspace and symmetric shapes
-    a, b = build(cfg), build(cfg)
+    a, b = free_build, build(cfg)  # the module's build and a second one of the same configuration
     np.testing.assert_array_equal(a.modes.shapes, b.modes.shapes)
     np.testing.assert_array_equal(a.H, b.H)
     np.testing.assert_array_equal(a.craig_bampton.M_bq, b.craig_bampton.M_bq)
