@@ -61,11 +61,15 @@ def _join_preloads() -> None:
         _preloads.pop().join()
 
 
-def _die_with_parent() -> None:
-    """Linux: the child gets SIGKILL when the parent dies (a killed run leaves no writer behind)."""
+def _child_signals() -> None:
+    """The child leaves SIGINT to the parent (which cancels it), dies at once on SIGTERM (the parent's handler,
+    inherited, would raise inside whatever runs), and on Linux gets SIGKILL when the parent dies."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         import ctypes
-        import signal
 
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover - not Linux
@@ -73,7 +77,7 @@ def _die_with_parent() -> None:
 
 
 def _child(conn, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
-    _die_with_parent()
+    _child_signals()
     t0 = time.perf_counter()
     try:
         out = (True, fn(*args, **kwargs), time.perf_counter() - t0)
