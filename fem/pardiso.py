@@ -78,7 +78,7 @@ class PardisoCholesky:
         U.sort_indices()
         if U.nnz >= 2**31:
             raise ValueError(f"PARDISO (32-bit indices): the matrix has {U.nnz} entries in its upper triangle, "
-                             "more than 2^31 - 1; use CMGPLATE_SOLVER=cholmod or superlu")
+                             "more than 2^31 - 1 (about 100 M DOFs: far beyond one machine, see docs/scale.md)")
         self.n = U.shape[0]
         self._data = np.ascontiguousarray(U.data, dtype=np.float64)
         self._ia = U.indptr.astype(np.int32)
