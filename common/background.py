@@ -61,19 +61,26 @@ def _join_preloads() -> None:
         _preloads.pop().join()
 
 
-def _child_signals() -> None:
-    """The child leaves SIGINT to the parent (which cancels it), dies at once on SIGTERM (the parent's handler,
-    inherited, would raise inside whatever runs), and on Linux gets SIGKILL when the parent dies."""
+def _die_with_parent() -> None:
+    """Linux: this (child) process gets SIGKILL when its parent dies (a killed run leaves no writer behind)."""
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         import ctypes
 
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         pass
+
+
+def _child_signals() -> None:
+    """The child leaves SIGINT to the parent (which cancels it), dies at once on SIGTERM (the parent's handler,
+    inherited, would raise inside whatever runs), and dies with its parent."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
 
 
 def _child(conn, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
