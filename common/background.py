@@ -9,17 +9,12 @@ worker), or with the environment variable ``CMGPLATE_SERIAL=1``, the call
 runs in the caller at construction, so results never depend on it.
 `common.plotting.FigureWriter` is the pool for figure jobs whose arguments
 are small enough to pickle.
-
-`preload(fn)` runs ``fn`` (an import a later child will need, e.g. matplotlib)
-in a thread of this process now; every `ForkedCall` first waits for the
-preloads, so no fork copies a half-finished import.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -37,28 +32,6 @@ def fork_available() -> bool:
     """
     return (hasattr(os, "fork") and os.environ.get(SERIAL_ENV, "").strip() not in ("1", "true", "yes")
             and not mp.current_process().daemon)
-
-
-_preloads: list[threading.Thread] = []
-
-
-def preload(fn: Callable[[], Any]) -> None:
-    """Start ``fn()`` in a daemon thread (its errors are ignored: whoever needs it runs it again)."""
-
-    def run() -> None:
-        try:
-            fn()
-        except Exception:  # noqa: BLE001 - the user of the module imports it again and sees the error
-            pass
-
-    th = threading.Thread(target=run, name="preload", daemon=True)
-    th.start()
-    _preloads.append(th)
-
-
-def _join_preloads() -> None:
-    while _preloads:
-        _preloads.pop().join()
 
 
 def _die_with_parent() -> None:
@@ -104,7 +77,6 @@ class ForkedCall:
     def __init__(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
         self.seconds = 0.0
         self._proc = None
-        _join_preloads()
         if not fork_available():
             t0 = time.perf_counter()
             try:

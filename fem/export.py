@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,42 @@ def write_modes_vtu(path: str | Path, build) -> Path:
     return _atomic(Path(path), lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
 
 
+@dataclass
+class SummaryData:
+    """What the summary figure draws, small and picklable (a figure worker process gets it).
+
+    ``xy`` [N, 2] node coordinates (m), ``corners`` [E, 4] element corner nodes,
+    ``w`` [N, k] transverse displacement of the first k flexible modes,
+    ``modal_frequency_hz`` [n] (rigid-body modes first), ``mount_shapes`` [6M, n]
+    (None: no mounts), ``residual``/``residual2`` [6M, 6M], ``labels`` [6M],
+    ``frequency_hz`` [F] the analysis grid.
+    """
+
+    xy: np.ndarray
+    corners: np.ndarray
+    footprints: list
+    w: np.ndarray
+    modal_frequency_hz: np.ndarray
+    n_rigid: int
+    mount_shapes: np.ndarray | None
+    damping: object
+    residual: np.ndarray | None
+    residual2: np.ndarray | None
+    labels: list[str]
+    frequency_hz: np.ndarray
+
+
+def summary_data(build, n_modes: int = 6) -> SummaryData:
+    """The `SummaryData` of a plate build (``fem.build.PlateBuild``)."""
+    model = build.model
+    r = build.modes.n_rigid  # rigid-body modes (free plate) are not drawn
+    w = model.expand(build.modes.shapes[:, r:r + n_modes])[:, 2, :]  # [N, k]
+    return SummaryData(model.nodes, np.asarray(model.basis.element_dofs[:4].T), list(model.footprints), w,
+                       np.asarray(build.modes.frequency_hz), r, build.mount_shapes, build.damping, build.residual,
+                       build.residual2, list(build.labels) if build.mount_shapes is not None else [],
+                       np.asarray(build.frequency_hz, dtype=float))
+
+
 def summary_figure(build, n_modes: int = 6):
     """First mode shapes and the driving-point receptance magnitudes (a matplotlib Figure).
 
@@ -45,13 +82,11 @@ def summary_figure(build, n_modes: int = 6):
 
     from common import plotting as ps
 
-    model = build.model
-    xy = model.nodes
-    corners = model.basis.element_dofs[:4].T
+    d = build if isinstance(build, SummaryData) else summary_data(build, n_modes)
+    xy, corners = d.xy, d.corners
     tri = mtri.Triangulation(xy[:, 0], xy[:, 1], np.vstack([corners[:, [0, 1, 2]], corners[:, [0, 2, 3]]]))
-    r = build.modes.n_rigid  # rigid-body modes (free plate) are not drawn
-    shapes = model.expand(build.modes.shapes[:, r:r + n_modes])  # [N, 5, n]
-    n = min(n_modes, shapes.shape[2])
+    r = d.n_rigid
+    n = min(n_modes, d.w.shape[1])
     span = np.ptp(xy, axis=0)
     # fixed layout in inches (no gridspec, no colour-bar space stealing): 2 x 3 mode panels, each with a
     # colour bar at its right, and the receptance panel below
@@ -74,10 +109,10 @@ def summary_figure(build, n_modes: int = 6):
         row, col = divmod(k, 3)
         x0, y0 = left + col * (pw + gap_x), top + row * (ph + gap_y)
         ax = fig.add_axes(box(x0, y0, pw - cb_w - cb_pad, ph))
-        w = shapes[:, 2, k]
+        w = d.w[:, k]
         norm = ps.diverging_norm(w)
         cs = ax.tricontourf(tri, w, levels=np.linspace(norm.vmin, norm.vmax, 22), cmap=cmap, norm=norm)
-        for fp in model.footprints:
+        for fp in d.footprints:
             x0f, x1f, y0f, y1f = fp.bounds()
             if fp.shape == "square":
                 ax.plot([x0f, x1f, x1f, x0f, x0f], [y0f, y0f, y1f, y1f, y0f], "k-", lw=0.8)
@@ -88,7 +123,7 @@ def summary_figure(build, n_modes: int = 6):
         ax.grid(False)
         ax.xaxis.set_major_locator(MaxNLocator(3))
         ax.yaxis.set_major_locator(MaxNLocator(3))
-        ax.set_title(f"mode {r + k + 1}: {build.modes.frequency_hz[r + k]:.1f} Hz")
+        ax.set_title(f"mode {r + k + 1}: {d.modal_frequency_hz[r + k]:.1f} Hz")
         ax.set_xlabel("x [m]", labelpad=1)
         ax.set_ylabel("y [m]", labelpad=1)
         cax = fig.add_axes(box(x0 + pw - cb_w, y0, cb_w, ph))
@@ -96,21 +131,21 @@ def summary_figure(build, n_modes: int = 6):
         cb.ax.set_yticklabels([f"{norm.vmin:.2g}", "0", f"{norm.vmax:.2g}"])
         cb.ax.tick_params(labelsize=7)
         cb.set_label("w [m/sqrt(kg)]", fontsize=7, labelpad=1)
-    if build.mount_shapes is None:  # a plate without mounts: modes only
+    if d.mount_shapes is None:  # a plate without mounts: modes only
         return fig
     ax = fig.add_axes(box(left, top + 2 * (ph + gap_y), width - left - right, frf_h))
-    f = np.asarray(build.frequency_hz, dtype=float)
-    f1 = float(build.modes.frequency_hz[r]) if len(build.modes.frequency_hz) > r else np.inf
+    f = d.frequency_hz
+    f1 = float(d.modal_frequency_hz[r]) if len(d.modal_frequency_hz) > r else np.inf
     f_lo = f[f > 0][0] if np.any(f > 0) else 1.0
     f_hi = max(f[-1], 1.25 * f1) if np.isfinite(f1) else f[-1]
     fx = np.geomspace(f_lo, f_hi, 600)
     from .frf import modal_frf
 
-    Hx = modal_frf(2 * np.pi * fx, 2 * np.pi * build.modes.frequency_hz, build.mount_shapes, build.damping,
-                   build.residual, build.residual2)
+    Hx = modal_frf(2 * np.pi * fx, 2 * np.pi * d.modal_frequency_hz, d.mount_shapes, d.damping, d.residual,
+                   d.residual2)
     ps.log_axis(ax, "x")
     ps.log_axis(ax, "y")
-    for i, lab in enumerate(build.labels[:6]):
+    for i, lab in enumerate(d.labels[:6]):
         unit = "m/N" if lab.split("+")[1].startswith("U") else "rad/(N m)"
         ax.plot(fx, np.abs(Hx[:, i, i]), color=f"C{i}", label=f"{lab} [{unit}]")
     mags = np.abs(np.einsum("fii->fi", Hx[:, :6, :6]))
@@ -130,7 +165,7 @@ def summary_figure(build, n_modes: int = 6):
 
 
 def write_summary_png(path: str | Path, build, n_modes: int = 6) -> Path:
-    """`summary_figure` as PNG (atomic)."""
+    """`summary_figure` as PNG (atomic); ``build`` a plate build or its `SummaryData`."""
     from common import plotting as ps
 
     return ps.save(summary_figure(build, n_modes), path)

@@ -17,13 +17,12 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 from tqdm import tqdm
 
 from common import resources
-from common import background
-from common.background import ForkedCall
+from common.plotting import FigureWriter
 from common.outputs import OutputError, OutputSet, fault_point, guarded_main
 from fem.build import build
 from fem.config import ConfigError, PlateConfig
 from fem.estimate import plate_build as plate_estimate
-from fem.export import write_modes_vtu, write_summary_png
+from fem.export import summary_data, write_modes_vtu, write_summary_png
 from fem.mesh import boundary_lengths, outline_length
 from fem.plate_file import write_plate
 
@@ -105,14 +104,6 @@ def summary_table(result, out: Path, wall: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
-def _import_plotting() -> None:
-    import matplotlib.tri  # noqa: F401
-
-    from common import plotting
-
-    plotting.pyplot()
-
-
 def keys_table() -> str:
     """Every configuration key: dotted key, unit, expected form, meaning."""
     rows = [f"{k:<28s} {u or '-':<7s} {form}: {doc}" for k, (u, form, doc) in PlateConfig.describe_keys().items()]
@@ -136,8 +127,6 @@ def main(argv: list[str] | None = None) -> int:
     try:
         resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
         cfg = PlateConfig.load(args.config, args.overrides)
-        if cfg.output.png:
-            background.preload(_import_plotting)  # matplotlib (~1 s) imported while the plate is assembled
         est, n_dof = plate_estimate(cfg)
         resources.check(est, {
             "mesh": f"coarsen the mesh (mesh.element_size, mesh.edge_size: about {n_dof} DOFs)",
@@ -151,20 +140,21 @@ def main(argv: list[str] | None = None) -> int:
                 steps.append("write VTU")
             if cfg.output.png:
                 steps.append("write PNG")
-            bar = tqdm(total=len(steps), desc="build_plate", disable=args.quiet, unit="step")
-            bar.set_postfix_str(steps[0])
-            result = build(cfg)
-            for note in result.notes:
-                if note.startswith("warning:"):
-                    print(note, file=sys.stderr)
-            bar.update()
-            fault_point("computed")
-            wall = dict(result.timings)
-            out = args.out
-            # the PNG (the slowest writer: matplotlib) in a forked child while this process writes the rest
-            png_job = ForkedCall(write_summary_png, oset.path(f"{out.stem}_summary.png"), result) \
-                if cfg.output.png else None
+            # the summary PNG is drawn by a worker process that imports matplotlib during the build
+            figures = FigureWriter(workers=2) if cfg.output.png else None
             try:
+                bar = tqdm(total=len(steps), desc="build_plate", disable=args.quiet, unit="step")
+                bar.set_postfix_str(steps[0])
+                result = build(cfg)
+                for note in result.notes:
+                    if note.startswith("warning:"):
+                        print(note, file=sys.stderr)
+                bar.update()
+                fault_point("computed")
+                wall = dict(result.timings)
+                out = args.out
+                if figures is not None:  # the slowest writer, in the worker started before the build
+                    figures.submit(write_summary_png, oset.path(f"{out.stem}_summary.png"), summary_data(result))
                 t0 = time.perf_counter()
                 bar.set_postfix_str(steps[1])
                 write_plate(oset.path(out.name), result)
@@ -176,16 +166,15 @@ def main(argv: list[str] | None = None) -> int:
                     write_modes_vtu(oset.path(f"{out.stem}_modes.vtu"), result)
                     wall["write_vtu"] = time.perf_counter() - t0
                     bar.update()
-                if png_job is not None:
+                if figures is not None:
                     t0 = time.perf_counter()
                     bar.set_postfix_str("write PNG")
-                    png_job.result()
-                    wall["write_png"] = png_job.seconds  # its own time, beside the writers above
-                    wall["write_png_wait"] = time.perf_counter() - t0
+                    figures.wait()
+                    wall["write_png_wait"] = time.perf_counter() - t0  # beside the writers above
                     bar.update()
             finally:
-                if png_job is not None:
-                    png_job.cancel()  # stops it only if still running (after an error above)
+                if figures is not None:
+                    figures.close()  # after an error: stops the worker
             bar.close()
             oset.publish()
     except (ArpackError, ArpackNoConvergence) as exc:

@@ -40,15 +40,6 @@ def test_dead_child_is_reported():
         ForkedCall(_die).result()
 
 
-def test_preload_finishes_before_a_fork():
-    from common import background
-
-    done = []
-    background.preload(lambda: done.append(sum(range(10**6))))
-    job = ForkedCall(len, done)  # the fork waits for the preload, so the child sees its result
-    assert job.result() == 1 and done
-
-
 def _in_daemon(q):
     q.put(ForkedCall(os.getpid).result() == os.getpid())
 
