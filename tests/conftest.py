@@ -32,6 +32,22 @@ ONE_WORKER_MODULES = {
 }
 
 
+def pytest_addoption(parser, pluginmanager):
+    """Without pytest-xdist (not installed, or ``-p no:xdist``) accept the ``-n`` / ``--dist`` of pyproject's
+    addopts and run in one process."""
+    if not pluginmanager.has_plugin("xdist"):
+        group = parser.getgroup("xdist", "distributed testing (inactive)")
+        # _addoption: the short option -n is reserved to pytest's own; pytest-xdist registers it the same way
+        group._addoption("-n", "--numprocesses", dest="numprocesses", default=None,
+                         help="ignored: pytest-xdist is not active, tests run in one process")
+        group.addoption("--dist", dest="dist", default="no", help="ignored: pytest-xdist is not active")
+
+
+def pytest_configure(config):
+    if not config.pluginmanager.has_plugin("xdist"):
+        config.addinivalue_line("markers", "xdist_group(name): tests run on one pytest-xdist worker")
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         module = item.path.stem
