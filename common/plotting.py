@@ -282,7 +282,9 @@ class FigureWriter:
             import multiprocessing as mp
 
             ctx = mp.get_context("fork")
-            self._tasks, self._results, self._cancelled = ctx.SimpleQueue(), ctx.Queue(), ctx.Event()
+            # a Queue (not a SimpleQueue): its feeder thread writes the pickled jobs to the pipe, so `submit`
+            # returns at once instead of blocking while the workers are busy and the pipe buffer is full
+            self._tasks, self._results, self._cancelled = ctx.Queue(), ctx.Queue(), ctx.Event()
             self._leader = ctx.Process(target=_leader, args=(self.workers, self._tasks, self._results, self._cancelled),
                                        daemon=True)
             self._leader.start()

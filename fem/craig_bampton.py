@@ -36,13 +36,26 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from common.dynamics import dynamic_stiffness
 
 from .frf import Damping
 from .modal import count_rigid
+
+def symmetric_definite_eigh(K: NDArray[np.float64], M: NDArray[np.float64]
+                            ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eigenvalues (ascending) and M-normalized eigenvectors (columns) of ``K x = lam M x``, M positive definite.
+
+    LAPACK's ``sygv`` recipe with NumPy alone (SciPy's import would cost the couple job 0.3 s): ``M = L L^T``,
+    ``A = L^-1 K L^-T`` symmetric, ``A y = lam y``, ``x = L^-T y``.
+    """
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    A = Li @ K @ Li.T
+    lam, y = np.linalg.eigh(0.5 * (A + A.T))
+    return lam, Li.T @ y
+
 
 FREE_INTERFACE = "free_interface"
 FIXED_INTERFACE = "fixed_interface"
@@ -101,14 +114,17 @@ class CraigBampton:
     @cached_property
     def stiffness(self) -> NDArray[np.float64]:
         """K [nb + nq, nb + nq] = blockdiag(K_bb, diag(omega_q^2)), symmetric."""
-        k = sla.block_diag(self.K_bb, np.diag(self.omega_q**2))
+        nb = self.n_boundary
+        k = np.zeros((nb + self.n_modes,) * 2)
+        k[:nb, :nb] = self.K_bb
+        k[nb:, nb:] = np.diag(self.omega_q**2)
         return 0.5 * (k + k.T)
 
     @cached_property
     def free_modes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Free-interface natural frequencies [n] rad/s and mass-normalized shapes [n, n] (column k = mode k)
         of the CB model (a free plate's rigid-body modes first, at 0 rad/s)."""
-        lam, phi = sla.eigh(self.stiffness, self.mass)
+        lam, phi = symmetric_definite_eigh(self.stiffness, self.mass)
         r = count_rigid(lam)  # a free plate: its rigid-body modes (counted by size) at exactly 0, undamped
         lam[:r] = 0.0
         if np.any(lam[r:] <= 0.0):

@@ -32,14 +32,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-from tqdm import tqdm
-
-from .solvers import ShiftInvert, SingularStiffness, one_blas_thread
 
 if TYPE_CHECKING:
+    import scipy.sparse as sp
+
     from .modal import Modes
+    from .solvers import ShiftInvert
+
+# SciPy (sparse matrices and solvers, `fem.solvers`) is imported by the functions that solve: reading a plate
+# file needs `modal_frf` and `Damping` only, and the couple job then starts without SciPy (about 0.3 s).
 
 SHIFT = -((2.0 * np.pi * 1.0) ** 2)
 """Shift-invert point sigma [rad^2/s^2] (-(2 pi 1 Hz)^2): K - sigma M is positive definite also for a free plate."""
@@ -78,6 +79,8 @@ def _check_nonsingular(solve, K: sp.spmatrix, M: sp.spmatrix, project=lambda v: 
     nonsingular plate is never flagged, while a singular one gives round-off
     (``~1e-16`` of the largest ``K_ii / M_ii``).
     """
+    from .solvers import SingularStiffness
+
     n = K.shape[0]
     d_k, d_m = K.diagonal(), M.diagonal()
     scale = np.max(np.abs(d_k[d_m > 0]) / d_m[d_m > 0]) if np.any(d_m > 0) else np.abs(d_k).max()
@@ -96,6 +99,11 @@ def _check_nonsingular(solve, K: sp.spmatrix, M: sp.spmatrix, project=lambda v: 
 
 
 def _splu(A: sp.spmatrix):
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from .solvers import SingularStiffness
+
     try:
         return spla.splu(sp.csc_matrix(A))
     except RuntimeError as exc:  # "Factor is exactly singular"
@@ -114,6 +122,10 @@ def static_solutions(K: sp.spmatrix, dofs: np.ndarray, M: sp.spmatrix | None = N
 
 def static_solve(K: sp.spmatrix, rhs: np.ndarray, M: sp.spmatrix | None = None) -> np.ndarray:
     """``K^-1 rhs`` (sparse LU); ``SingularStiffness`` when ``K`` is singular (``M`` weights the check)."""
+    import scipy.sparse as sp
+
+    from .solvers import one_blas_thread
+
     M = sp.identity(K.shape[0], format="csr") if M is None else M
     with one_blas_thread():  # many small BLAS calls inside SuperLU (fem.solvers)
         lu = _splu(K)
@@ -135,6 +147,8 @@ def elastic_solutions(K: sp.spmatrix, M: sp.spmatrix, dofs: np.ndarray, rigid: n
     ``|sigma| / (w_1^2 + |sigma|)`` per step. Raises ``SingularStiffness`` when
     it does not converge (rigid-body freedom beyond ``rigid``).
     """
+    from .solvers import ShiftInvert, SingularStiffness
+
     si = shift_invert if shift_invert is not None else ShiftInvert(K, M, SHIFT)
     MR = np.asarray(si.M @ rigid)
     E = _unit_loads(K.shape[0], dofs)
@@ -230,6 +244,12 @@ def direct_frf(K: sp.spmatrix, M: sp.spmatrix, dofs: np.ndarray, omega: np.ndarr
     around one real sparse LU of ``K - w^2 M`` per frequency, so no dense ``C``
     is formed (the grid must not hit an undamped natural frequency exactly).
     """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+    from tqdm import tqdm
+
+    from .solvers import one_blas_thread
+
     K = sp.csc_matrix(K)
     M = sp.csc_matrix(M)
     n = K.shape[0]

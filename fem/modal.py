@@ -27,12 +27,17 @@ identical builds give identical arrays, symmetric shapes included.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-from .solvers import ShiftInvert, one_blas_thread
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
+    from .solvers import ShiftInvert
+
+# SciPy is imported by the functions that solve (`normal_modes`, `membrane_energy_fraction`): `Modes` and
+# `count_rigid` serve readers of plate files (the couple job), which then start without SciPy.
 
 RIGID_TOL = 1e-6  # rigid-body mode: |lambda| <= RIGID_TOL x first flexible lambda (frequency ratio 1e-3)
 DEGENERATE_TOL = 1e-8  # eigenvalues closer than this (relative) share one canonical basis
@@ -126,6 +131,11 @@ def normal_modes(
     full-length vectors, zero at ``fixed_dofs``. The Lanczos start vector is
     fixed (``reference_vectors``), so repeated runs give identical modes.
     """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from .solvers import ShiftInvert, one_blas_thread
+
     n = K.shape[0]
     sigma = -((2.0 * np.pi * shift_hz) ** 2) if shift_hz < 0 else (2.0 * np.pi * shift_hz) ** 2
     M = sp.csr_matrix(M)
@@ -184,6 +194,8 @@ def membrane_energy_fraction(K: sp.spmatrix, full_shapes: np.ndarray, n_nodes: i
     membrane-bending coupling of an unsymmetric laminate is not attributed).
     Rigid-body modes (no strain energy) give 0.
     """
+    import scipy.sparse as sp
+
     m = 2 * n_nodes
     K = sp.csr_matrix(K)
     Xm, Xb = full_shapes[:m], full_shapes[m:]

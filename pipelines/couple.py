@@ -17,9 +17,34 @@ it is, and the job prints how its configuration differs from the defaults.
 
 from __future__ import annotations
 
+import os
+import sys
+
+
+def _wants_figures(argv: list[str]) -> bool:
+    """Whether a command line will draw the figures: not ``--no-plots``, ``--cluster`` or ``--help`` (also as
+    argparse abbreviations). A wrong guess costs only time: `main` closes unused workers and starts missing ones."""
+    skip = ("--no-plots", "--cluster", "--help")
+    for a in argv:
+        opt = a.split("=", 1)[0]
+        if opt == "-h" or (len(opt) > 3 and any(s.startswith(opt) for s in skip)):
+            return False
+    return True
+
+
+_EARLY_FIGURES = None
+if __name__ == "__main__":  # the command, not an import: before NumPy and the analysis modules load
+    # Every linear-algebra call of this job is tiny (6x6 to 30x30 stacks): extra OpenBLAS threads only spin
+    # (about 0.7 s of CPU on the defaults, taken from the figure workers on two cores). A user's setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if _wants_figures(sys.argv[1:]):
+        from common.plotting import FigureWriter as _FigureWriter
+
+        # forked now, the workers import matplotlib while this process imports the rest and reads the plate
+        _EARLY_FIGURES = _FigureWriter()
+
 import argparse
 import shlex
-import sys
 import time
 import tomllib
 from collections.abc import Callable
@@ -224,10 +249,12 @@ def check_model_range(plate: PlateSource, spin_hz: float, rpm: np.ndarray) -> No
               f"0-{top:g} Hz: those sweep points extrapolate the modal model", file=sys.stderr)
 
 
-def run(args: argparse.Namespace, ready=None) -> tuple[CoupleResults, dict[str, float], dict]:
+def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResults, dict[str, float], dict]:
     """The analysis (no files written); returns results, timings and report tables (with ``notes``).
 
-    ``ready()`` is called once the inputs are read and checked, before the computation."""
+    ``ready(output_bytes)`` is called once the inputs are read and checked, before the computation;
+    ``partial(results)`` after each step with the results so far (the figures whose data is complete can
+    start while the rest is computed)."""
     t: dict[str, float] = {}
     t0 = time.perf_counter()
     resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
@@ -254,57 +281,6 @@ def run(args: argparse.Namespace, ready=None) -> tuple[CoupleResults, dict[str, 
     if ready is not None:
         ready(est.output_bytes)
 
-    steps = ["transfer functions", "fundamental", "speed sweep"] + (["coupled modes"] if plate.fe is not None else [])
-    bar = tqdm(total=len(steps), desc="couple", disable=args.quiet, unit="step")
-    t0 = time.perf_counter()
-    bar.set_postfix_str(steps[0])
-    tr = estimate.blocked_transfers(params, theta, freq, plate.H)
-    bar.update()
-    t["transfers"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    bar.set_postfix_str(steps[1])
-    fund = harmonic_response(params, theta, np.array([W]), plate.receptance([W / (2 * np.pi)]))
-    bar.update()
-    t["fundamental"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    bar.set_postfix_str(steps[2])
-    spins = rpm * 2 * np.pi / 60
-    sweep = harmonic_response(params, theta, spins, plate.receptance(rpm / 60))
-    bar.update()
-    t["speed_sweep"] = time.perf_counter() - t0
-
-    modes = None
-    if plate.fe is not None:
-        t0 = time.perf_counter()
-        bar.set_postfix_str(steps[3])
-        modes = coupled_modes(params, theta, plate.fe, f_max_hz=float(freq[-1]))
-        bar.update()
-        t["coupled_modes"] = time.perf_counter() - t0
-    bar.close()
-
-    flex_load = fund.flexible_load[:, 0]
-    rigid_load = fund.rigid_load[:, 0]
-    flex_acc = fund.flexible_accel[:, 0]
-    trad_acc = fund.traditional_accel[:, 0]
-    datasets = {
-        "flexible/reaction_load_fundamental": flex_load,
-        "rigid/reaction_load_fundamental": rigid_load,
-        "flexible/mount_accel_fundamental": flex_acc,
-        "traditional/mount_accel_fundamental": trad_acc,
-        "flexible/power_into_plate": fund.power_into_plate()[:, 0],
-        "flexible/load_transfer": tr.flexible_load,
-        "flexible/accel_transfer": tr.flexible_accel,
-        "rigid/load_transfer": tr.rigid_load,
-        "speed_sweep/rpm": rpm,
-        "speed_sweep/flexible_load": sweep.flexible_load,
-        "speed_sweep/rigid_load": sweep.rigid_load,
-        "speed_sweep/flexible_accel": sweep.flexible_accel,
-    }
-    if modes is not None:
-        datasets["flexible/natural_frequency_hz"] = modes.natural_frequency_hz
-        datasets["flexible/damping_ratio"] = modes.damping_ratio
     attrs = {
         "cmg_parameters_toml": params.to_toml_str(),
         **plate.attrs,
@@ -312,7 +288,54 @@ def run(args: argparse.Namespace, ready=None) -> tuple[CoupleResults, dict[str, 
         "zero_hz": ("0 Hz excluded from frequency_hz: the free flywheel spin axis has no static receptance"
                     if plate.has_zero_hz else "the plate grid has no 0 Hz point"),
     }
-    res = CoupleResults(theta_deg, float(params.speed_rpm), freq, datasets, attrs)
+    datasets: dict[str, np.ndarray] = {}
+    res = CoupleResults(theta_deg, float(params.speed_rpm), freq, datasets, attrs)  # filled step by step
+    # the cheap steps first: their figures render while the transfer functions are computed
+    steps = ["fundamental", "speed sweep", "transfer functions"] + (["coupled modes"] if plate.fe is not None else [])
+    bar = tqdm(total=len(steps), desc="couple", disable=args.quiet, unit="step")
+
+    def done(key: str, started: float) -> float:
+        """Step ``key`` finished: its time, the bar, the partial results; returns the next step's start."""
+        t[key] = time.perf_counter() - started
+        bar.update()
+        if bar.n < len(steps):
+            bar.set_postfix_str(steps[bar.n])
+        if partial is not None:
+            partial(res)
+        return time.perf_counter()
+
+    bar.set_postfix_str(steps[0])
+    t0 = time.perf_counter()
+    fund = harmonic_response(params, theta, np.array([W]), plate.receptance([W / (2 * np.pi)]))
+    flex_load, rigid_load = fund.flexible_load[:, 0], fund.rigid_load[:, 0]
+    flex_acc, trad_acc = fund.flexible_accel[:, 0], fund.traditional_accel[:, 0]
+    datasets.update({
+        "flexible/reaction_load_fundamental": flex_load,
+        "rigid/reaction_load_fundamental": rigid_load,
+        "flexible/mount_accel_fundamental": flex_acc,
+        "traditional/mount_accel_fundamental": trad_acc,
+        "flexible/power_into_plate": fund.power_into_plate()[:, 0],
+    })
+    t0 = done("fundamental", t0)
+
+    spins = rpm * 2 * np.pi / 60
+    sweep = harmonic_response(params, theta, spins, plate.receptance(rpm / 60))
+    datasets.update({"speed_sweep/rpm": rpm, "speed_sweep/flexible_load": sweep.flexible_load,
+                     "speed_sweep/rigid_load": sweep.rigid_load, "speed_sweep/flexible_accel": sweep.flexible_accel})
+    t0 = done("speed_sweep", t0)
+
+    tr = estimate.blocked_transfers(params, theta, freq, plate.H)
+    datasets.update({"flexible/load_transfer": tr.flexible_load, "flexible/accel_transfer": tr.flexible_accel,
+                     "rigid/load_transfer": tr.rigid_load})
+    t0 = done("transfers", t0)
+
+    if plate.fe is not None:
+        modes = coupled_modes(params, theta, plate.fe, f_max_hz=float(freq[-1]))
+        datasets["flexible/natural_frequency_hz"] = modes.natural_frequency_hz
+        datasets["flexible/damping_ratio"] = modes.damping_ratio
+        done("coupled_modes", t0)
+    bar.close()
+
     tables = {"table5": report.table5(flex_load, rigid_load), "traditional": report.traditional_errors(flex_acc, trad_acc),
               "notes": plate.notes, "has_zero_hz": plate.has_zero_hz, "memory_estimate": est.summary()}
     return res, t, tables
@@ -344,49 +367,73 @@ def uff_families(res: CoupleResults, k: int) -> dict[str, list[str]]:
     }
 
 
-def figure_jobs(res: CoupleResults, out: Path, k: int) -> list[tuple]:
-    """(function, args) of every figure; ``k`` the plot-angle index."""
+def figure_jobs(res: CoupleResults, out: Path, k: int) -> dict[str, tuple]:
+    """File name -> (function, args) of every figure whose data is in ``res`` so far; ``k`` the plot-angle index.
+
+    Largest first (the 12-panel speed sweep): two workers then finish together."""
     d, th = res.datasets, res.gimbal_angle_deg
-    jobs = [
-        (report.plot_versus_angle, (
+    jobs: dict[str, tuple] = {}
+    if "speed_sweep/flexible_load" in d:
+        name = f"speed_sweep_theta{th[k]:g}.png"
+        jobs[name] = (report.plot_speed_sweep, (
+            out / name, d["speed_sweep/rpm"],
+            {"flexible plate": d["speed_sweep/flexible_load"][k], "rigid base": d["speed_sweep/rigid_load"][k]},
+            {"flexible plate": d["speed_sweep/flexible_accel"][k]},
+            f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm))
+    if "flexible/reaction_load_fundamental" in d:
+        jobs["fig15_reaction_loads.png"] = (report.plot_versus_angle, (
             out / "fig15_reaction_loads.png", th,
             {"flexible plate": d["flexible/reaction_load_fundamental"], "rigid base": d["rigid/reaction_load_fundamental"]},
             LOAD_LABELS, LOAD_UNITS,
-            f"Reaction loads at the {res.spin_speed_rpm / 60:g} Hz fundamental vs gimbal angle (Fig. 15)")),
-        (report.plot_versus_angle, (
+            f"Reaction loads at the {res.spin_speed_rpm / 60:g} Hz fundamental vs gimbal angle (Fig. 15)"))
+        jobs["mount_accel_vs_angle.png"] = (report.plot_versus_angle, (
             out / "mount_accel_vs_angle.png", th,
             {"coupled (DSM)": d["flexible/mount_accel_fundamental"], "traditional": d["traditional/mount_accel_fundamental"]},
             ACCEL_LABELS, ACCEL_UNITS,
-            "Mount acceleration at the fundamental: coupled vs traditional (rigid-base loads on the bare plate)")),
-    ]
-    for name, key, labels, units in (("load", "load_transfer", LOAD_LABELS, LOAD_UNITS),
-                                     ("accel", "accel_transfer", ACCEL_LABELS, ACCEL_UNITS)):
-        curves = {"flexible plate": d[f"flexible/{key}"][k][:, :, 0]}
-        if name == "load":
-            curves["rigid base"] = d["rigid/load_transfer"][k][:, :, 0]
-        jobs.append((report.plot_transfers, (
-            out / f"{name}_transfer_theta{th[k]:g}.png", res.frequency_hz, curves, labels, units,
-            f"{name} transfer functions at gimbal angle {th[k]:g} deg (input: unit Fx at the flywheel COM, frame g)",
-            "Fx_g")))
-    jobs.append((report.plot_speed_sweep, (
-        out / f"speed_sweep_theta{th[k]:g}.png", d["speed_sweep/rpm"],
-        {"flexible plate": d["speed_sweep/flexible_load"][k], "rigid base": d["speed_sweep/rigid_load"][k]},
-        {"flexible plate": d["speed_sweep/flexible_accel"][k]},
-        f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm)))
-    return jobs[-1:] + jobs[:-1]  # the largest (12 panels) first: two workers then finish together
+            "Mount acceleration at the fundamental: coupled vs traditional (rigid-base loads on the bare plate)"))
+    if "flexible/load_transfer" in d:
+        for name, key, labels, units in (("load", "load_transfer", LOAD_LABELS, LOAD_UNITS),
+                                         ("accel", "accel_transfer", ACCEL_LABELS, ACCEL_UNITS)):
+            curves = {"flexible plate": d[f"flexible/{key}"][k][:, :, 0]}
+            if name == "load":
+                curves["rigid base"] = d["rigid/load_transfer"][k][:, :, 0]
+            file = f"{name}_transfer_theta{th[k]:g}.png"
+            jobs[file] = (report.plot_transfers, (
+                out / file, res.frequency_hz, curves, labels, units,
+                f"{name} transfer functions at gimbal angle {th[k]:g} deg (input: unit Fx at the flywheel COM, frame g)",
+                "Fx_g"))
+    return jobs
+
+
+class FigureFeed:
+    """Hands each figure to the ``writer``'s workers once, as soon as `figure_jobs` has its data.
+
+    Call it with the results after each analysis step (``run(..., partial=feed)``) and once more at the end."""
+
+    def __init__(self, writer: FigureWriter, out, plot_angle_deg: float):
+        self.writer, self.out, self.plot_angle_deg = writer, out, plot_angle_deg
+        self.sent: set[str] = set()
+
+    def __call__(self, res: CoupleResults) -> None:
+        k = plot_index(res.gimbal_angle_deg, self.plot_angle_deg)
+        for name, (func, fargs) in figure_jobs(res, self.out, k).items():
+            if name not in self.sent:
+                self.writer.submit(func, *fargs)
+                self.sent.add(name)
 
 
 def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, oset: OutputSet,
-                  figures: FigureWriter | None = None, bar=None) -> list[Path]:
+                  figures: FigureWriter | None = None, bar=None, feed: FigureFeed | None = None) -> list[Path]:
     """Every output into the staging folder of ``oset`` (``oset / name``; the caller publishes); the figures
-    render in ``figures``' worker processes while the rest is written."""
+    render in ``figures``' worker processes while the rest is written (``feed``: the one that already
+    submitted some of them during the analysis)."""
     out = oset
     k = plot_index(res.gimbal_angle_deg, args.plot_angle)
     step = bar.update if bar is not None else (lambda: None)
     if not args.no_plots:
-        figures = figures or FigureWriter(workers=1)
-        for func, fargs in figure_jobs(res, out, k):
-            figures.submit(func, *fargs)
+        if feed is None:
+            feed = FigureFeed(figures or FigureWriter(workers=1), out, args.plot_angle)
+        feed(res)
     if bar is not None:
         bar.set_postfix_str("results.h5")
     written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION))]
@@ -402,7 +449,7 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
     if not args.no_plots:
         if bar is not None:
             bar.set_postfix_str("figures")
-        written += figures.wait()
+        written += feed.writer.wait()
         step()
     return written
 
@@ -415,17 +462,27 @@ def main(argv: list[str] | None = None) -> int:
 
         return run_cluster(args)
     t_start = time.perf_counter()
-    # figure workers are forked first (they import matplotlib while the analysis runs; no output lock inherited)
-    figures = None if args.no_plots else FigureWriter()
+    # figure workers are forked first (they import matplotlib while the analysis runs; no output lock inherited):
+    # by the command at its start (`_EARLY_FIGURES`), else here
+    global _EARLY_FIGURES
+    figures, _EARLY_FIGURES = _EARLY_FIGURES, None
+    if figures is not None and (args.no_plots or argv is not None):
+        figures.close()
+        figures = None
+    if figures is None and not args.no_plots:
+        figures = FigureWriter()
+    feed = None
     try:
         with OutputSet(args.out, "couple") as oset:
             try:
-                res, timings, tables = run(args, ready=oset.prepare)
+                if figures is not None:
+                    feed = FigureFeed(figures, oset, args.plot_angle)
+                res, timings, tables = run(args, ready=oset.prepare, partial=feed)
                 fault_point("computed")
                 t0 = time.perf_counter()
                 n = 2 + (0 if args.no_plots else 1)
                 with tqdm(total=n, desc="write", disable=args.quiet, unit="step") as bar:
-                    write_outputs(args, res, tables, oset, figures, bar)
+                    write_outputs(args, res, tables, oset, figures, bar, feed)
                 written = oset.publish()
                 timings["write"] = time.perf_counter() - t0
             finally:

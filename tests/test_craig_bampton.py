@@ -69,3 +69,19 @@ def test_rules_and_bad_input(plate):
         CraigBampton(cb.K_bb[:5, :5], cb.M_bb, cb.M_bq, cb.omega_q)
     with pytest.raises(ValueError, match="carries no damping"):
         CraigBampton(cb.K_bb, cb.M_bb, cb.M_bq, cb.omega_q).damping_matrix(FREE_INTERFACE)
+
+
+def test_numpy_generalized_eigh_equals_lapack_sygvd(plate):
+    """The NumPy-only K x = lam M x of the CB model (no SciPy import in the couple job) against scipy.linalg.eigh."""
+    import scipy.linalg as sla
+
+    from fem.craig_bampton import symmetric_definite_eigh
+
+    cb = CraigBampton.from_plate(plate)
+    lam, phi = symmetric_definite_eigh(cb.stiffness, cb.mass)
+    ref, phi_ref = sla.eigh(cb.stiffness, cb.mass)
+    assert np.max(np.abs(lam - ref)) <= 1e-12 * np.abs(ref).max()
+    assert np.allclose(phi.T @ cb.mass @ phi, np.eye(lam.size), atol=1e-10)  # M-normalized
+    # same vectors up to sign (the spectrum of the CB model is simple)
+    sign = np.sign(np.sum(phi * phi_ref, axis=0))
+    assert np.max(np.abs(phi * sign - phi_ref)) <= 1e-8 * np.abs(phi_ref).max()

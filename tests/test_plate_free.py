@@ -15,7 +15,8 @@ import scipy.sparse.linalg as spla
 
 from fem.build import build
 from fem.config import PlateConfig
-from fem.frf import SingularStiffness, direct_frf, modal_frf, static_solutions
+from fem.frf import direct_frf, modal_frf, static_solutions
+from fem.solvers import SingularStiffness
 from fem.laminate import ahsp
 from fem.plate_file import read_plate, write_plate
 from pipelines import build_plate, couple
