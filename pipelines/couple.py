@@ -367,10 +367,9 @@ def uff_families(res: CoupleResults, k: int) -> dict[str, list[str]]:
     }
 
 
-def figure_jobs(res: CoupleResults, out: Path, k: int) -> dict[str, tuple]:
-    """File name -> (function, args) of every figure whose data is in ``res`` so far; ``k`` the plot-angle index.
-
-    Largest first (the 12-panel speed sweep): two workers then finish together."""
+def figure_jobs(res: CoupleResults, out: Path, k: int) -> list[tuple]:
+    """(function, args) of every figure whose data is in ``res`` so far (``args[0]``: its path); ``k`` the
+    plot-angle index. Largest first (the 12-panel speed sweep): two workers then finish together."""
     d, th = res.datasets, res.gimbal_angle_deg
     jobs: dict[str, tuple] = {}
     if "speed_sweep/flexible_load" in d:
@@ -402,7 +401,7 @@ def figure_jobs(res: CoupleResults, out: Path, k: int) -> dict[str, tuple]:
                 out / file, res.frequency_hz, curves, labels, units,
                 f"{name} transfer functions at gimbal angle {th[k]:g} deg (input: unit Fx at the flywheel COM, frame g)",
                 "Fx_g"))
-    return jobs
+    return list(jobs.values())
 
 
 class FigureFeed:
@@ -416,7 +415,8 @@ class FigureFeed:
 
     def __call__(self, res: CoupleResults) -> None:
         k = plot_index(res.gimbal_angle_deg, self.plot_angle_deg)
-        for name, (func, fargs) in figure_jobs(res, self.out, k).items():
+        for func, fargs in figure_jobs(res, self.out, k):
+            name = Path(fargs[0]).name
             if name not in self.sent:
                 self.writer.submit(func, *fargs)
                 self.sent.add(name)
