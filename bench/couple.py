@@ -2,14 +2,16 @@
 
 Times the whole default coupled analysis (12 gimbal angles x 4800 frequencies,
 flexible and rigid: load and acceleration transfers, fundamentals, no
-plotting or file output) three ways in one run, on the same data: the
-project's closed form (``pipelines.cmg_receptance``, what ``couple`` uses),
-the previous path (``method="engine"``: ``CMGOnBase`` on the generic
-``coupling`` engine), and the common script recipe: stack all substructure receptances block-diagonally, form the full
-coupled receptance ``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with
-``np.linalg.pinv`` (vectorized over frequency, as in pyFBS examples) for every
-gimbal angle, then read the interface forces and the mount response off it.
-Both run in this process on the same data; their results are compared.
+plotting or file output) in one run, on the same data: the project's closed
+form (``pipelines.cmg_receptance``, what ``couple`` uses) on its threads and on
+one thread, the previous closed form (as it was at commit `PREVIOUS`, read from
+the git history), the generic path (``method="engine"``: ``CMGOnBase`` on the
+``coupling`` engine), and the common script recipe: stack all substructure
+receptances block-diagonally, form the full coupled receptance
+``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with ``np.linalg.pinv`` (vectorized over
+frequency, as in pyFBS examples) for every gimbal angle, then read the
+interface forces and the mount response off it. All run in this process on
+the same data; their results are compared.
 
 ``--end-to-end`` then times every step of ``python -m pipelines.couple`` on its
 own (import, compute steps, results.h5 with each filter, its SHA-256 for the
@@ -21,13 +23,16 @@ busy machine the comparable figure).
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import resource
 import subprocess
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -40,9 +45,35 @@ import cmg  # noqa: E402
 from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa: E402
 
 
-def project_analysis(params, theta, freq, H, W, H_spin, method="closed_form"):
-    tr = transfers(params, theta, freq, H, method=method)
-    fund = harmonic_response(params, theta, np.array([W]), H_spin, method=method)
+PREVIOUS = "7216de7"
+"""The commit whose closed form (``pipelines/cmg_receptance.py`` + ``coupling/batched.py``) is the baseline."""
+
+
+def previous_closed_form() -> types.ModuleType | None:
+    """``pipelines.cmg_receptance`` as it was at `PREVIOUS`, read from the git history (None without it)."""
+    try:
+        src = {path: subprocess.run(["git", "-C", str(ROOT), "show", f"{PREVIOUS}:{path}"], check=True,
+                                    capture_output=True, text=True).stdout
+               for path in ("coupling/batched.py", "pipelines/cmg_receptance.py")}
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    batched = types.ModuleType("previous_batched")
+    exec(compile(src["coupling/batched.py"], f"{PREVIOUS}:coupling/batched.py", "exec"), batched.__dict__)
+    sys.modules["previous_batched"] = batched
+    code = src["pipelines/cmg_receptance.py"].replace("from coupling import batched as bt",
+                                                      "import previous_batched as bt")
+    module = types.ModuleType("previous_cmg_receptance")
+    exec(compile(code, f"{PREVIOUS}:pipelines/cmg_receptance.py", "exec"), module.__dict__)
+    return module
+
+
+def project_analysis(params, theta, freq, H, W, H_spin, method="closed_form", closed_form=None):
+    """Transfers and fundamentals; ``closed_form`` replaces ``pipelines.cmg_receptance.couple`` (the baseline)."""
+    from pipelines import cmg_receptance
+
+    with mock.patch.object(cmg_receptance, "couple", closed_form or cmg_receptance.couple):
+        tr = transfers(params, theta, freq, H, method=method)
+        fund = harmonic_response(params, theta, np.array([W]), H_spin, method=method)
     return tr, fund
 
 
@@ -125,7 +156,15 @@ def main() -> None:
             cs.append(time.process_time() - c0)
         return min(ts), min(cs), r
 
+    from pipelines import cmg_receptance
+
+    previous = previous_closed_form()
+    one_thread = functools.partial(cmg_receptance.couple, threads=1)
     t_proj, c_proj, (tr, fund) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin))
+    t_one, c_one, _ = best(lambda: project_analysis(params, theta, freq, H, W, H_spin, closed_form=one_thread))
+    if previous is not None:
+        t_prev, c_prev, (tr_p, fund_p) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin,
+                                                                       closed_form=previous.couple))
     t_eng, c_eng, (tr_e, fund_e) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin, "engine"))
     args.repeat, repeat = 1, args.repeat
     t_pinv, c_pinv, ref = best(lambda: pinv_recipe(params, theta, freq, H, W, H_spin))
@@ -137,20 +176,32 @@ def main() -> None:
     def whole(a, b):
         return float(np.abs(a - b).max() / np.abs(b).max())
 
-    print(f"\n{'method':<56s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
-    for name, t, c in (("closed form (pipelines.cmg_receptance, used by couple)", t_proj, c_proj),
-                       ("previous: CMGOnBase on the coupling engine", t_eng, c_eng),
-                       ("full coupled matrix, np.linalg.pinv per angle", t_pinv, c_pinv)):
-        print(f"{name:<56s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
+    print(f"\n{'method':<68s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
+    rows = [(f"closed form (pipelines.cmg_receptance, used by couple), {cmg_receptance.THREADS} threads",
+             t_proj, c_proj), ("closed form, one thread", t_one, c_one)]
+    if previous is not None:
+        rows.append((f"previous closed form (commit {PREVIOUS}, one thread)", t_prev, c_prev))
+    rows += [("CMGOnBase on the coupling engine", t_eng, c_eng),
+             ("full coupled matrix, np.linalg.pinv per angle", t_pinv, c_pinv)]
+    for name, t, c in rows:
+        print(f"{name:<68s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
     print(f"(best of {repeat}, the recipe once; x = time / closed form's; CPU = process time of all threads; "
           f"{load()} at the end)")
-    print("\nclosed form vs previous path (max |difference| / max |previous| over the whole array):")
+    if previous is None:
+        print(f"(previous closed form not shown: commit {PREVIOUS} is not in this checkout's git history)")
+    else:
+        print("\nclosed form vs the previous closed form (max |difference| / max |previous| over the whole array):")
+        for k in ("flexible_load", "flexible_accel", "rigid_load"):
+            print(f"  transfers {k}: {whole(getattr(tr, k), getattr(tr_p, k)):.1e}")
+        for k in ("flexible_load", "flexible_accel", "rigid_load", "traditional_accel"):
+            print(f"  fundamental {k}: {whole(getattr(fund, k), getattr(fund_p, k)):.1e}")
+    print("\nclosed form vs the engine (max |difference| / max |engine| over the whole array):")
     for k in ("flexible_load", "flexible_accel", "rigid_load"):
         print(f"  transfers {k}: {whole(getattr(tr, k), getattr(tr_e, k)):.1e}")
     for k in ("flexible_load", "flexible_accel", "rigid_load", "traditional_accel"):
         print(f"  fundamental {k}: {whole(getattr(fund, k), getattr(fund_e, k)):.1e}")
     print("\nagreement with the pinv recipe (max over angles/frequencies of the per-sample error relative to the "
-          "largest entry), closed form / previous path:")
+          "largest entry), closed form / engine:")
     for name, a, key in (("flexible load transfer", lf, "flexible_load"), ("accel transfer", af, "flexible_accel"),
                          ("rigid load transfer", lr, "rigid_load")):
         print(f"  {name} {rel(getattr(tr, key), a):.1e} / {rel(getattr(tr_e, key), a):.1e}")

@@ -73,15 +73,22 @@ def _augmented(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], tuple[in
 
 def _back_substitute(M: NDArray, inv_pivot: NDArray, nz: NDArray | None = None) -> NDArray:
     """Solve the eliminated ``[U | C]`` in place: ``X = U^-1 C`` (``[m, k, N]``, a view of ``M``); ``nz`` skips
-    the structural zeros of U."""
+    the structural zeros of U (else each row is one product with the rows below and one sum)."""
     m = M.shape[0]
     X = M[:, m:]
     row = np.empty(X.shape[1:], dtype=np.complex128)
+    buf = np.empty((m - 1,) + X.shape[1:], dtype=np.complex128) if nz is None else None
     for i in range(m - 1, -1, -1):
-        for c in range(i + 1, m):
-            if nz is None or nz[i, c]:
-                np.multiply(M[i, c], X[c], out=row)
-                X[i] -= row
+        if nz is None:
+            r = m - 1 - i
+            if r:
+                t = np.multiply(M[i, i + 1:m, None], X[i + 1:], out=buf[:r])
+                X[i] -= t[0] if r == 1 else np.add.reduce(t, axis=0, out=row)
+        else:
+            for c in range(i + 1, m):
+                if nz[i, c]:
+                    np.multiply(M[i, c], X[c], out=row)
+                    X[i] -= row
         X[i] *= inv_pivot[i]
     return X
 
@@ -147,31 +154,56 @@ def solve_unpivoted(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], NDA
     For stacks that rarely need row exchanges, e.g. equilibrated interface
     flexibilities of passive structures (the Hermitian part of ``i w A`` is
     positive semidefinite, so no leading block is singular while there is
-    damping). Returns ``(X, growth, ratio)``: ``growth = max |u_ij| / max |a_ij|``
-    (the error is bounded by it times that of a backward-stable solve: re-solve
-    the samples where it is large) and ``ratio`` as in `solve`. Dense: no
-    sparsity bookkeeping. ``A [m, m, ...]``, ``B [m, k, ...]``.
+    damping). Returns ``(X, growth, ratio)``: see `solve_unpivoted_in_place`.
+    ``A [m, m, ...]``, ``B [m, k, ...]``.
     """
     M, samples = _augmented(A, B)
+    m, k = A.shape[0], B.shape[1]
+    X, growth, ratio = solve_unpivoted_in_place(M)
+    return X.reshape((m, k) + samples), growth.reshape(samples), ratio.reshape(samples)
+
+
+def _max_abs_parts(rows: NDArray, out: NDArray | None = None) -> NDArray[np.float64]:
+    """``max(|Re|, |Im|)`` over the leading axes of ``rows [..., N]`` (complex, last axis contiguous) as
+    ``[2 N]`` (real and imaginary part of each sample side by side); ``out`` accumulates (maximum)."""
+    v = np.abs(rows.view(np.float64)).reshape(-1, 2 * rows.shape[-1])
+    m = v.max(axis=0)
+    return m if out is None else np.maximum(out, m, out=out)
+
+
+def solve_unpivoted_in_place(M: NDArray) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.float64]]:
+    """Solve the augmented stack ``M = [A | B]`` ``[m, m + k, N]`` in place, without row exchanges.
+
+    Returns ``(X, growth, ratio)`` per sample: ``X = A^-1 B`` ``[m, k, N]`` (a
+    view of ``M``, whose first ``m`` columns then hold U), the growth factor
+    ``max |u_ij| / max |a_ij|`` with ``|z|`` measured as ``max(|Re z|, |Im z|)``
+    (within a factor 2 of the modulus; the error is bounded by the growth
+    times that of a backward-stable solve: re-solve the samples where it is
+    large) and the pivot ratio ``max |u_jj| / min |u_jj|`` as in `solve`.
+    Dense: no sparsity bookkeeping; one NumPy call per rank-one update.
+    """
     m, n = M.shape[0], M.shape[2]
     k = M.shape[1] - m
-    a_max = _magnitude(M[:, :m]).reshape(m * m, n).max(axis=0)
+    a_max = _max_abs_parts(M[:, :m])
+    u_max = np.zeros(2 * n)
     inv_pivot = np.empty((m, n), dtype=np.complex128)
-    tmp = np.empty((m - 1, m + k - 1, n), dtype=np.complex128)
+    pivot_mag = np.empty((m, n))
+    lbuf = np.empty((m - 1, n), dtype=np.complex128)
+    tbuf = np.empty((m - 1) * (m + k - 1) * n, dtype=np.complex128)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for j in range(m):
-            np.divide(1.0, M[j, j], out=inv_pivot[j])
+        for j in range(m):  # row j of U is final here
+            _max_abs_parts(M[j, j:m], u_max)
+            piv = M[j, j]
+            np.add(np.abs(piv.real), np.abs(piv.imag), out=pivot_mag[j])
+            np.divide(1.0, piv, out=inv_pivot[j])
             if j < m - 1:
-                l = M[j + 1:, j] * inv_pivot[j]
-                t = tmp[: m - j - 1, : m + k - j - 1]
-                np.multiply(l[:, None], M[j, None, j + 1:], out=t)
+                r, c = m - j - 1, m + k - j - 1
+                l = np.multiply(M[j + 1:, j], inv_pivot[j], out=lbuf[:r])
+                t = np.multiply(l[:, None], M[j, None, j + 1:], out=tbuf[: r * c * n].reshape(r, c, n))
                 M[j + 1:, j + 1:] -= t
-        iu, ju = np.triu_indices(m)  # row j of U is final after step j: measure all of U at once
-        u = _magnitude(M[iu, ju])  # [m (m + 1) / 2, n]
-        growth = u.max(axis=0) / a_max
-        pivot_mag = u[iu == ju]
+        growth = np.maximum(u_max[0::2], u_max[1::2]) / np.maximum(a_max[0::2], a_max[1::2])
         ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
         X = _back_substitute(M, inv_pivot)
     growth[~np.isfinite(growth)] = np.inf
     ratio[~np.isfinite(ratio)] = np.inf
-    return X.reshape((m, k) + samples), growth.reshape(samples), ratio.reshape(samples)
+    return X, growth, ratio

@@ -38,6 +38,9 @@ the ill-posed DOFs.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
@@ -52,6 +55,9 @@ PIVOT_RATIO_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
 BLOCK_SAMPLES = 4096
 """Angle-frequency samples per batch of interface solves (the working set stays in cache)."""
+CHUNK_FREQUENCIES = 800
+"""Frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results; fixed,
+so that the results do not depend on the number of threads."""
 GROWTH_LIMIT = 10.0
 """Interface samples whose elimination without row exchanges grew more than this are re-solved with LAPACK."""
 
@@ -77,17 +83,6 @@ def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex1
     _check(ratio, what)
     X *= d[:, None]
     return X
-
-
-def _group_scaling(*mats: NDArray) -> NDArray[np.float64]:
-    """``d [n, 6]`` equilibrating the sum of ``|mats|`` (stacked ``[n, 6, 6]``) with equal scales for x and z,
-    so that D commutes with blockdiag(R_y, R_y)."""
-    a = sum(np.abs(m.real) + np.abs(m.imag) for m in mats)
-    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
-    for i, j in ((0, 2), (3, 5)):
-        s[:, i] = s[:, j] = np.maximum(s[:, i], s[:, j])
-    s[s <= 0] = 1.0
-    return 1.0 / np.sqrt(s)
 
 
 def rotation_terms() -> tuple[NDArray, NDArray, NDArray]:
@@ -117,21 +112,32 @@ def _combine_entry_major(coef: NDArray[np.float64], terms: NDArray[np.complex128
 
 
 def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
-    """``S^-1 rhs`` entry-major ``[6, k, T, n]`` and a condition estimate ``[T, n]`` of equilibrated ``S``.
+    """``S^-1 rhs`` entry-major ``[6, k, T, n]`` and a condition estimate ``[T, n]`` of equilibrated ``S``
+    (`_solve_in_place` on the augmented copy ``[S | rhs]``)."""
+    m, k, samples = S.shape[0], rhs.shape[1], S.shape[2:]
+    M = np.concatenate([S, rhs], axis=1).reshape(m, m + k, -1)
+    originals = lambda idx: tuple(np.moveaxis(a.reshape(a.shape[:2] + (-1,))[:, :, idx], -1, 0) for a in (S, rhs))
+    X, estimate = _solve_in_place(M, originals)
+    return X.reshape((m, k) + samples), estimate.reshape(samples)
 
-    Elimination without row exchanges (`bt.solve_unpivoted`); samples whose
-    growth exceeds `GROWTH_LIMIT` are re-solved by LAPACK (partial pivoting),
-    their estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
+
+def _solve_in_place(M: NDArray, originals) -> tuple[NDArray, NDArray]:
+    """Solve the augmented stack ``M = [S | rhs]`` ``[m, m + k, N]`` in place; returns ``(X, estimate)``.
+
+    Elimination without row exchanges (`bt.solve_unpivoted_in_place`); samples
+    whose growth exceeds `GROWTH_LIMIT` are re-solved by LAPACK (partial
+    pivoting) from ``originals(idx) -> (S [r, m, m], rhs [r, m, k])``, their
+    estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
     """
-    y, growth, estimate = bt.solve_unpivoted(S, rhs)
-    t, f = np.nonzero(growth > GROWTH_LIMIT)
-    if t.size:
-        S_r, rhs_r = np.moveaxis(S[:, :, t, f], -1, 0), np.moveaxis(rhs[:, :, t, f], -1, 0)  # stacked [redo, 6, .]
+    X, growth, estimate = bt.solve_unpivoted_in_place(M)
+    redo = np.flatnonzero(growth > GROWTH_LIMIT)
+    if redo.size:
+        S_r, rhs_r = originals(redo)
         ys = np.linalg.solve(S_r, rhs_r)
-        y[:, :, t, f] = np.moveaxis(ys, 0, -1)
+        X[:, :, redo] = np.moveaxis(ys, 0, -1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            estimate[t, f] = np.nan_to_num(_size(ys) / _size(rhs_r), nan=np.inf)
-    return y, estimate
+            estimate[redo] = np.nan_to_num(_size(ys) / _size(rhs_r), nan=np.inf)
+    return X, estimate
 
 
 def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -185,9 +191,13 @@ def _size(a: NDArray) -> NDArray[np.float64]:
 
 
 class _CMGSide:
-    """Angle-independent parts of one set of samples (stacked ``[n, ...]``): P, b and the bracket."""
+    """Angle-independent parts of one set of samples: P, b entry-major (``[6, 6, n]``, ``[6, k, n]``), the bracket.
 
-    def __init__(self, params: cmg.CMGParams, omega: NDArray, spin, forces: NDArray | None):
+    ``Y11``, ``Y21``, ``Y12``, ``Y22`` (stacked ``[n, 6, 6]``) are the bracket's receptances at c1 and c2
+    (only the flexible case needs them: on the rigid base ``lambda1 = Y22^-1 Y21 = T^-T`` exactly, with
+    ``u_c2 = T u_c1``, so ``rigid_transfer`` holds that constant instead)."""
+
+    def __init__(self, params: cmg.CMGParams, omega: NDArray, spin, forces: NDArray | None, flexible: bool = True):
         n = omega.size
         part = cmg.flywheel_gimbal_part(params, spin)
         bracket = cmg.bracket_part(params)
@@ -201,23 +211,40 @@ class _CMGSide:
         Z = dynamic_stiffness(omega, part.M, part.K, part.C, part.G)  # entry-major [12, 12, n]
         E = np.zeros((Z.shape[0], 6, n), dtype=np.complex128)
         E[g, np.arange(6)] = 1.0
-        Yg = np.ascontiguousarray(_solve_entry_major(Z.swapaxes(0, 1), E, "substructure I").transpose(2, 1, 0))
-        # Yg [n, 6, 12]: the gimbal rows of Y_I = Z^-1 (from Z^T X = E_g)
+        X = _solve_entry_major(Z.swapaxes(0, 1), E, "substructure I")  # [12, 6, n]: X[a, i] = Y_I[g_i, a]
         joint = cmg.gimbal_connection_part(params)
         eye = np.broadcast_to(np.eye(6, dtype=np.complex128)[:, :, None], (6, 6, n))
         Gamma = _solve_entry_major(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint")
-        self.P = Yg[:, :, g] + bt.transpose_samples(Gamma)
-        Ygf = np.ascontiguousarray(Yg[:, :, fw])
-        self.b = Ygf if forces is None else Ygf @ forces[:, :, None]
-        Zb = dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G)
-        Y = bt.transpose_samples(_solve_entry_major(Zb, eye, "bracket"))
+        self.P = X[g].swapaxes(0, 1) + Gamma  # [6, 6, n]
+        Xf = X[fw].swapaxes(0, 1)  # Y_I[g, fw] entry-major
+        self.b = np.ascontiguousarray(Xf) if forces is None else np.einsum("ijn,nj->in", Xf, forces)[:, None]
         Tr = point_transfer(bracket.rigid_points["bracket_c2"])  # u_c2 = T u_c1
-        self.Y11, self.Y21, self.Y12 = Y, Tr @ Y, Y @ Tr.T
-        self.Y22 = self.Y21 @ Tr.T
+        self.rigid_transfer = point_transfer(-bracket.rigid_points["bracket_c2"]).T  # T^-T exactly
+        if flexible:
+            Zb = dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G)
+            Y = bt.transpose_samples(_solve_entry_major(Zb, eye, "bracket"))
+            self.Y11, self.Y21, self.Y12 = Y, Tr @ Y, Y @ Tr.T
+            self.Y22 = self.Y21 @ Tr.T
+
+
+def _group_scaling(P: NDArray, Q: NDArray) -> NDArray[np.float64]:
+    """``d [6, n]`` equilibrating ``|P| + |Q|`` (entry-major ``[6, 6, n]``) with equal scales for x and z,
+    so that D commutes with blockdiag(R_y, R_y)."""
+    a = bt._magnitude(P) + bt._magnitude(Q)
+    s = np.maximum(a.max(axis=0), a.max(axis=1))
+    for i, j in ((0, 2), (3, 5)):
+        s[i] = s[j] = np.maximum(s[i], s[j])
+    s[s <= 0] = 1.0
+    return 1.0 / np.sqrt(s)
+
+
+THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+"""Threads over the frequency blocks (NumPy releases the GIL inside each pass; the blocks are independent, so
+the result is the same bit for bit with any number of threads)."""
 
 
 def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, plate_receptance: NDArray | None,
-           forces: NDArray | None = None, rigid: bool = True
+           forces: NDArray | None = None, rigid: bool = True, threads: int | None = None
            ) -> tuple[NDArray | None, NDArray | None, NDArray | None]:
     """Mount loads and accelerations of the CMG on the plate and the loads on the rigid base.
 
@@ -227,47 +254,95 @@ def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, p
     rigid_load)``, each ``[T, n, 6, k]`` with ``k = 6`` (transfers) or 1.
     Raises `FastPathDeclined` where a solve needs the engine's checks. Runs
     with one BLAS thread: thousands of tiny LAPACK/BLAS calls are several
-    times slower with OpenBLAS threads, more so on a busy machine.
+    times slower with OpenBLAS threads, more so on a busy machine; the
+    frequency blocks of the interface solves and the rigid case run on
+    ``threads`` Python threads (default `THREADS`).
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        return _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid)
+        return _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid,
+                       THREADS if threads is None else threads)
 
 
-def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid):
+def _flexible_block(fs: slice, c6, c3, S_terms, rhs_terms, L, A, out_load, out_acc) -> None:
+    """Interface solves of the frequencies ``fs`` (of the chunk's per-frequency arrays) at every angle,
+    written into ``out_load``/``out_acc`` ``[T, fs, 6, k]``.
+
+    ``[S | rhs]`` is combined straight into the working array, eliminated in
+    place, and the solution multiplied by ``L``/``A`` into the outputs."""
+    T, nb, k = c6.shape[0], fs.stop - fs.start, rhs_terms.shape[1]
+    M = np.empty((6, 6 + k, T, nb), dtype=np.complex128)
+    Mf = M.view(np.float64)
+    np.matmul(c6, S_terms[..., fs].view(np.float64), out=Mf[:, :6])
+    np.matmul(c3, rhs_terms[..., fs].view(np.float64), out=Mf[:, 6:])
+
+    def originals(idx):
+        t, f = np.divmod(idx, nb)
+        f = f + fs.start
+        return (np.einsum("rk,ijkr->rij", c6[t], S_terms[:, :, :, f]),
+                np.einsum("rk,ijkr->rij", c3[t], rhs_terms[:, :, :, f]))
+
+    X, estimate = _solve_in_place(M.reshape(6, 6 + k, T * nb), originals)
+    _check(estimate, "gimbal-joint interface")
+    y = bt.transpose_samples(X.reshape(6, k, T, nb))  # [T, nb, 6, k] = D^-1 (joint load on c1)
+    np.matmul(L[fs], y, out=out_load)
+    np.matmul(A[fs], y, out=out_acc)
+
+
+def _flexible_case(side: _CMGSide, omega: NDArray, H: NDArray, c6, c3, out_load, out_acc) -> None:
+    """Mount loads and accelerations on the plate ``[T, n, 6, k]`` of one chunk of frequencies, in blocks."""
+    lam1 = _solve(side.Y22 + H, side.Y21, "bracket-plate mount")
+    Q = bt.entry_major(side.Y11 - side.Y12 @ lam1)
+    d = _group_scaling(side.P, Q)  # [6, n]
+    dd = d[:, None] * d[None, :]
+    S_terms = _rotated(side.P * dd)  # entry-major [6, 6, 6 terms, n]
+    S_terms[:, :, 0] += Q * dd
+    rhs_terms = _rotated_vectors(side.b * d[:, None])  # [6, k, 3, n]
+    dT = d.T[:, None, :]
+    L = lam1 * dT  # mount load per scaled joint load [n, 6, 6]
+    A = (H @ lam1) * (-(omega**2)[:, None, None] * dT)  # mount acceleration per scaled joint load
+    n, T = omega.size, c6.shape[0]
+    step = max(1, BLOCK_SAMPLES // max(T, 1))
+    for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
+        fs = slice(s0, min(n, s0 + step))
+        _flexible_block(fs, c6, c3, S_terms, rhs_terms, L, A, out_load[:, fs], out_acc[:, fs])
+
+
+def _rigid_case(side: _CMGSide, c3: NDArray, out: NDArray) -> None:
+    """Loads on the rigid base ``T^-T R mu`` (``mu = P^-1 b``: three angle terms) into ``out [T, n, 6, k]``."""
+    mu = _solve_entry_major(side.P, side.b, "gimbal joint on the rigid base")  # [6, k, n]
+    m, k, n = mu.shape
+    C = np.stack([side.rigid_transfer @ R for R in rotation_terms()]).reshape(3 * m, m)  # real [3 * 6, 6]
+    terms = (C @ mu.view(np.float64).reshape(m, -1)).view(np.complex128).reshape(3, m, k, n)
+    out[...] = _combine(c3, np.ascontiguousarray(np.moveaxis(terms, -1, 1)))  # terms as [3, n, 6, k]
+
+
+def _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch: slice) -> None:
+    """Every result of the frequencies ``ch``, written into ``outputs`` (flexible load, accel, rigid load)."""
+    spin_ch = spin if np.ndim(spin) == 0 else np.asarray(spin)[ch]
+    side = _CMGSide(params, omega[ch], spin_ch, None if forces is None else forces[ch], flexible=H is not None)
+    flex_load, flex_acc, rigid_load = outputs
+    if H is not None:
+        _flexible_case(side, omega[ch], H[ch], c6, c3, flex_load[:, ch], flex_acc[:, ch])
+    if rigid:
+        _rigid_case(side, c3, rigid_load[:, ch])
+
+
+def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid, threads):
     theta = np.atleast_1d(np.asarray(theta, dtype=float))
     omega = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
     n, T = omega.size, theta.size
-    side = _CMGSide(params, omega, spin, forces)
-    k = side.b.shape[-1]
+    k = 6 if forces is None else 1
     c3, c6 = _angle_coefficients(theta)
-    R0, Rc, Rs = rotation_terms()
-    flex_load = flex_acc = rigid_load = None
-    if plate_receptance is not None:
-        H = np.asarray(plate_receptance, dtype=np.complex128)
-        lam1 = _solve(side.Y22 + H, side.Y21, "bracket-plate mount")
-        Q = side.Y11 - side.Y12 @ lam1
-        d = _group_scaling(side.P, Q)  # [n, 6]
-        dd = d[:, :, None] * d[:, None, :]
-        b = side.b * d[:, :, None]
-        S_terms = _rotated(bt.entry_major(side.P * dd))  # entry-major [6, 6, 6 terms, n]
-        S_terms[:, :, 0] += bt.entry_major(Q * dd)
-        rhs_terms = _rotated_vectors(bt.entry_major(b))  # [6, k, 3, n]
-        L = lam1 * d[:, None, :]  # mount load per scaled joint load [n, 6, 6]
-        A = (H @ lam1) * (-(omega**2)[:, None, None] * d[:, None, :])  # mount acceleration per scaled joint load
-        flex_load = np.empty((T, n, 6, k), dtype=np.complex128)
-        flex_acc = np.empty((T, n, 6, k), dtype=np.complex128)
-        step = max(1, BLOCK_SAMPLES // max(T, 1))
-        for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
-            fs = slice(s0, min(n, s0 + step))
-            y, estimate = _interface_solve(_combine_entry_major(c6, S_terms[..., fs]),
-                                           _combine_entry_major(c3, rhs_terms[..., fs]))
-            _check(estimate, "gimbal-joint interface")
-            y = bt.transpose_samples(y)  # [T, block, 6, k] = D^-1 (joint load on c1)
-            np.matmul(L[fs], y, out=flex_load[:, fs])
-            np.matmul(A[fs], y, out=flex_acc[:, fs])
-    if rigid:
-        lam1r = _solve(side.Y22, side.Y21, "bracket on the rigid base")
-        mu = _solve(side.P, side.b, "gimbal joint on the rigid base")
-        terms = [lam1r @ (v[:, None] * mu[:, c]) for c, v in map(_row_selection, (R0, Rc, Rs))]  # lambda1 R_t mu
-        rigid_load = _combine(c3, np.stack(terms))
-    return flex_load, flex_acc, rigid_load
+    H = None if plate_receptance is None else np.asarray(plate_receptance, dtype=np.complex128)
+    outputs = [np.empty((T, n, 6, k), dtype=np.complex128) if want else None
+               for want in (H is not None, H is not None, rigid)]
+    chunks = [slice(s0, min(n, s0 + CHUNK_FREQUENCIES)) for s0 in range(0, n, CHUNK_FREQUENCIES)]
+    job = lambda ch: _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch)  # noqa: E731
+    if threads > 1 and len(chunks) > 1:
+        with ThreadPoolExecutor(min(threads, len(chunks)), thread_name_prefix="cmg_receptance") as pool:
+            for f in [pool.submit(job, ch) for ch in chunks]:
+                f.result()
+    else:
+        for ch in chunks:
+            job(ch)
+    return tuple(outputs)

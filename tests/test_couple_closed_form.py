@@ -182,3 +182,19 @@ def test_other_part_topologies_go_to_the_engine(plate, monkeypatch):
         cmg_receptance.couple(p, np.array([0.0]), f, p.spin_rad_s, H)
     assert np.array_equal(transfers(p, np.array([0.0]), f, H).flexible_load,
                           transfers(p, np.array([0.0]), f, H, method="engine").flexible_load)
+
+
+def test_chunks_and_threads_match_the_engine_and_each_other_bit_for_bit(plate):
+    """Several frequency chunks (stitched into the outputs) on two threads: the engine's result, and the
+    one-thread result exactly (fixed chunks: the thread count only changes who computes which)."""
+    p = cmg.CMGParams.default()
+    theta = np.deg2rad([0.0, 130.0, 250.0])
+    f = np.linspace(0.5, 300.0, 2 * cmg_receptance.CHUNK_FREQUENCIES + 37)
+    H = plate.receptance(f)[:, :6, :6]
+    one = cmg_receptance.couple(p, theta, f, p.spin_rad_s, H, threads=1)
+    two = cmg_receptance.couple(p, theta, f, p.spin_rad_s, H, threads=2)
+    assert all(np.array_equal(a, b) for a, b in zip(one, two))
+    engine = transfers(p, theta, f, H, method="engine")
+    errs = [rel(c, getattr(engine, k)) for c, k in zip(two, ("flexible_load", "flexible_accel", "rigid_load"))]
+    print("chunked closed form vs engine:", [f"{e:.1e}" for e in errs])
+    assert max(errs) < 1e-10
