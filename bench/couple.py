@@ -121,6 +121,7 @@ def main() -> None:
     p.add_argument("--repeat", type=int, default=3, help="runs of each method (best taken; the recipe runs once)")
     p.add_argument("--end-to-end", action="store_true", help="also time every step of python -m pipelines.couple")
     p.add_argument("--only-end-to-end", action="store_true", help="skip the compute comparison")
+    p.add_argument("--timeline", action="store_true", help="only the event timeline of the couple command")
     args = p.parse_args()
     if args.plate.is_file():
         from fem.plate_file import read_plate
@@ -143,6 +144,8 @@ def main() -> None:
     H = H_all[f_all > 0][:, :6, :6]
     W = params.spin_rad_s
     H_spin = rec([W / (2 * np.pi)])[:, :6, :6]
+    if args.timeline:
+        return timeline(args.plate)
     if args.only_end_to_end:
         return end_to_end(args.plate)
     print(f"machine: {machine()} at the start; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
@@ -286,7 +289,37 @@ def end_to_end(plate: Path) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             w, c = _fresh(["-m", "pipelines.couple", "--plate", str(plate.resolve()), "--out", tmp, "--quiet", *extra])
         print(f"  {' '.join(['couple', *extra]):<22s} wall {w:6.2f} s, CPU {c:6.2f} s")
+    timeline(plate)
     print(f"machine: {machine()} at the end")
+
+
+def timeline(plate: Path, repeat: int = 3) -> None:
+    """The events of ``python -m pipelines.couple`` (every file) in its fastest of ``repeat`` runs, process by
+    process (`common.timeline`): what runs beside what, and what the wall time waits for."""
+    from common.timeline import ENV, read
+
+    best = None
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            log = Path(tmp) / "timeline.txt"
+            env = {**os.environ, "PYTHONPATH": str(ROOT), ENV: str(log)}
+            t0 = time.time()
+            subprocess.run([sys.executable, "-m", "pipelines.couple", "--plate", str(plate.resolve()), "--out",
+                            str(Path(tmp) / "out"), "--quiet"], check=True, cwd=ROOT, env=env,
+                           stdout=subprocess.DEVNULL)
+            wall = time.time() - t0
+            if best is None or wall < best[0]:
+                best = (wall, t0, read(log))
+    wall, t0, events = best
+    names: dict[int, str] = {}
+    for _, pid, event in events:
+        names.setdefault(pid, "main" if event.startswith("couple:") else f"figure worker {len(names)}")
+    print(f"\ntimeline of the fastest of {repeat} runs of python -m pipelines.couple ({wall:.2f} s wall, "
+          f"{load()}); t from the launch:")
+    print(f"{'t [s]':>7s}  {'process':<16s} event")
+    for t, pid, event in events:
+        print(f"{t - t0:7.2f}  {names[pid]:<16s} {event}")
+    print(f"{wall:7.2f}  {'main':<16s} exited")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .files import atomic_write
+from .timeline import mark
 
 ZERO_REL = 1e-9
 """Curves below this fraction of the largest magnitude in a figure are drawn as zero by symmetry."""
@@ -214,6 +215,7 @@ def _worker_init() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
     pyplot()
+    mark("figures: matplotlib imported")
 
 
 def _serve(tasks, results, cancelled) -> None:
@@ -222,8 +224,11 @@ def _serve(tasks, results, cancelled) -> None:
         i, func, args, kwargs = job
         if cancelled.is_set():
             continue
+        name = Path(args[0]).name if args and isinstance(args[0], (str, Path)) else f"job {i}"
+        mark(f"figures: {name} started")
         try:
             results.put((i, True, func(*args, **kwargs)))
+            mark(f"figures: {name} written")
         except BaseException as exc:  # re-raised by the parent
             try:
                 results.put((i, False, exc))

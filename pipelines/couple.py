@@ -20,6 +20,10 @@ from __future__ import annotations
 import os
 import sys
 
+from common.timeline import mark
+
+mark("couple: import started")
+
 
 def _wants_figures(argv: list[str]) -> bool:
     """Whether a command line will draw the figures: not ``--no-plots``, ``--cluster`` or ``--help`` (also as
@@ -278,6 +282,7 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
     est = estimate.couple_run(len(theta), len(freq), len(rpm), Path(source).stat().st_size)
     resources.check(est, estimate.couple_knobs())
     t["read"] = time.perf_counter() - t0
+    mark("couple: inputs read")
     if ready is not None:
         ready(est.output_bytes)
 
@@ -290,13 +295,15 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
     }
     datasets: dict[str, np.ndarray] = {}
     res = CoupleResults(theta_deg, float(params.speed_rpm), freq, datasets, attrs)  # filled step by step
-    # the cheap steps first: their figures render while the transfer functions are computed
-    steps = ["fundamental", "speed sweep", "transfer functions"] + (["coupled modes"] if plate.fe is not None else [])
+    # the cheap steps first, the largest figure's (the speed sweep) first: their figures render while the
+    # transfer functions are computed
+    steps = ["speed sweep", "fundamental", "transfer functions"] + (["coupled modes"] if plate.fe is not None else [])
     bar = tqdm(total=len(steps), desc="couple", disable=args.quiet, unit="step")
 
     def done(key: str, started: float) -> float:
         """Step ``key`` finished: its time, the bar, the partial results; returns the next step's start."""
         t[key] = time.perf_counter() - started
+        mark(f"couple: {key} computed")
         bar.update()
         if bar.n < len(steps):
             bar.set_postfix_str(steps[bar.n])
@@ -306,6 +313,12 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
 
     bar.set_postfix_str(steps[0])
     t0 = time.perf_counter()
+    spins = rpm * 2 * np.pi / 60
+    sweep = harmonic_response(params, theta, spins, plate.receptance(rpm / 60))
+    datasets.update({"speed_sweep/rpm": rpm, "speed_sweep/flexible_load": sweep.flexible_load,
+                     "speed_sweep/rigid_load": sweep.rigid_load, "speed_sweep/flexible_accel": sweep.flexible_accel})
+    t0 = done("speed_sweep", t0)
+
     fund = harmonic_response(params, theta, np.array([W]), plate.receptance([W / (2 * np.pi)]))
     flex_load, rigid_load = fund.flexible_load[:, 0], fund.rigid_load[:, 0]
     flex_acc, trad_acc = fund.flexible_accel[:, 0], fund.traditional_accel[:, 0]
@@ -317,12 +330,6 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
         "flexible/power_into_plate": fund.power_into_plate()[:, 0],
     })
     t0 = done("fundamental", t0)
-
-    spins = rpm * 2 * np.pi / 60
-    sweep = harmonic_response(params, theta, spins, plate.receptance(rpm / 60))
-    datasets.update({"speed_sweep/rpm": rpm, "speed_sweep/flexible_load": sweep.flexible_load,
-                     "speed_sweep/rigid_load": sweep.rigid_load, "speed_sweep/flexible_accel": sweep.flexible_accel})
-    t0 = done("speed_sweep", t0)
 
     tr = estimate.blocked_transfers(params, theta, freq, plate.H)
     datasets.update({"flexible/load_transfer": tr.flexible_load, "flexible/accel_transfer": tr.flexible_accel,
@@ -437,6 +444,7 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
     if bar is not None:
         bar.set_postfix_str("results.h5")
     written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION))]
+    mark("couple: results.h5 written")
     if isinstance(oset, OutputSet):
         oset.digest_in_background("results.h5")  # overlaps the figures still rendering
     step()
@@ -450,6 +458,7 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
         if bar is not None:
             bar.set_postfix_str("figures")
         written += feed.writer.wait()
+        mark("couple: figures written")
         step()
     return written
 
@@ -461,6 +470,7 @@ def main(argv: list[str] | None = None) -> int:
         from .cluster_run import run_cluster
 
         return run_cluster(args)
+    mark("couple: main")
     t_start = time.perf_counter()
     # figure workers are forked first (they import matplotlib while the analysis runs; no output lock inherited):
     # by the command at its start (`_EARLY_FIGURES`), else here
@@ -484,6 +494,7 @@ def main(argv: list[str] | None = None) -> int:
                 with tqdm(total=n, desc="write", disable=args.quiet, unit="step") as bar:
                     write_outputs(args, res, tables, oset, figures, bar, feed)
                 written = oset.publish()
+                mark("couple: published")
                 timings["write"] = time.perf_counter() - t0
             finally:
                 if figures is not None:

@@ -98,3 +98,38 @@ def test_validate_takes_cmg_parameters_and_plate_from_results(coarse_plate_file,
     with pytest.raises(validate.InputMismatch, match="imbalance.static"):
         validate.check_inputs(validate.validation_params(args, res), validate.plate_path(args, res), res, False, plate)
     assert args.command_line.startswith("python -m pipelines.validate --results ")
+
+
+def test_the_command_draws_in_forked_workers_and_matches_the_in_process_run(run_dir, coarse_plate_file, tmp_path):
+    """``python -m pipelines.couple`` (figure workers forked before the analysis modules load, one OpenBLAS
+    thread, figures fed as their data appears) writes every figure from worker processes, in a timeline whose
+    analysis steps come in order, and results equal to the in-process, no-figure run."""
+    import os
+    import subprocess
+    import sys
+
+    from common.timeline import ENV, read
+
+    root = Path(__file__).resolve().parents[1]
+    log, out = tmp_path / "timeline.txt", tmp_path / "o"
+    argv = ["--plate", str(coarse_plate_file), "--out", str(out), *[a for a in QUICK if a != "--no-plots"]]
+    env = {**os.environ, "PYTHONPATH": str(root), ENV: str(log)}
+    env.pop("OPENBLAS_NUM_THREADS", None)
+    subprocess.run([sys.executable, "-m", "pipelines.couple", *argv], check=True, cwd=tmp_path, env=env,
+                   stdout=subprocess.DEVNULL)
+    events = read(log)
+    main_pid = next(pid for _, pid, e in events if e == "couple: main")
+    steps = [e for _, pid, e in events if pid == main_pid]
+    assert steps == ["couple: import started", "couple: main", "couple: inputs read",
+                     "couple: speed_sweep computed", "couple: fundamental computed", "couple: transfers computed",
+                     "couple: coupled_modes computed", "couple: results.h5 written", "couple: figures written",
+                     "couple: published"]
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert len(pngs) == 5
+    drawn = sorted(e.split()[1] for _, pid, e in events if e.endswith(" written") and e.startswith("figures:"))
+    assert drawn == pngs and all(pid != main_pid for _, pid, e in events if e.startswith("figures:"))
+    a, b = read_results(out / "results.h5"), read_results(run_dir / "results.h5")
+    assert a.datasets.keys() == b.datasets.keys()
+    for name in a.datasets:
+        x, y = a.datasets[name], b.datasets[name]
+        assert np.nanmax(np.abs(x - y)) <= 1e-12 * np.nanmax(np.abs(y)), name
