@@ -13,8 +13,15 @@
   a colour bar.
 - Axis labels at fixed distances from their panel (no search of the tick
   label boxes at each draw).
-- `save` writes the PNG atomically and closes the figure; `FigureWriter`
-  runs figure jobs in worker processes that import matplotlib once.
+- Ticks drawn as plain artists (`static_ticks`: one LineCollection of grid
+  lines and tick marks per panel, a Text per label, at the positions and
+  with the labels of the axis' own locator and formatter) instead of
+  matplotlib's per-tick objects.
+- `save` draws with Agg and writes the PNG atomically (`png_bytes`: RGB,
+  unfiltered rows, zlib) and closes the figure, or, for ``panels(...,
+  reuse=True)``, keeps it for the next figure of the same layout in this
+  process (blanked then: no new Axes); `FigureWriter` runs figure jobs in
+  worker processes that import matplotlib once.
 
 matplotlib is imported lazily (`pyplot`), with the Agg backend.
 """
@@ -22,6 +29,7 @@ matplotlib is imported lazily (`pyplot`), with the Agg backend.
 from __future__ import annotations
 
 import os
+import weakref
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +43,7 @@ ZERO_REL = 1e-9
 """Curves below this fraction of the largest magnitude in a figure are drawn as zero by symmetry."""
 ZERO_TEXT = "zero by symmetry\n(< 1e-9 of the largest in this figure)"
 DPI = 110
-PNG_COMPRESSION = 1  # zlib level: 1 writes 3x faster than the default 6 for ~1.3x the bytes
+PNG_COMPRESSION = 3  # zlib level of `png_bytes`: as fast as 1 on unfiltered rows, files 5 % smaller; 6 is 1.5x the CPU
 X_TICKS = 6
 LABEL_GAP = (0.27, 0.5)
 """Distance (inches) of the x label below and the y label left of a panel (outside the tick labels)."""
@@ -70,29 +78,94 @@ def pyplot():
     return plt
 
 
+_SPARE: dict[tuple, tuple] = {}
+"""Figures kept by `save` for the next `panels(..., reuse=True)` of the same layout in this process (blanked then)."""
+_REUSABLE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Figures of ``panels(..., reuse=True)`` not yet saved -> (layout key, axes, suptitle Text or None)."""
+
+
 def panels(nrows: int, ncols: int, panel_size: tuple[float, float] = (4.0, 2.6), *, sharex: bool = False,
            title: str | None = None, left: float = 0.75, right: float = 0.2, bottom: float = 0.55,
-           top: float = 0.45, wspace: float = 0.65, hspace: float = 0.55):
-    """A figure of ``nrows x ncols`` panels with fixed margins and gaps (inches). Returns (fig, axes [nrows, ncols])."""
+           top: float = 0.45, wspace: float = 0.65, hspace: float = 0.55, reuse: bool = False):
+    """A figure of ``nrows x ncols`` panels with fixed margins and gaps (inches). Returns (fig, axes [nrows, ncols]).
+
+    ``reuse=True``: `save` keeps the figure instead of closing it and the
+    next ``panels`` call of the same layout in this process gets it back,
+    blanked (creating the Axes was a quarter of a couple figure's CPU).
+    Only for figures built from lines, collections, texts, patches, titles,
+    axis labels, scales, limits and legends (what is removed or reset then).
+    """
+    key = (nrows, ncols, tuple(panel_size), sharex, bool(title), left, right, bottom, top, wspace, hspace)
     plt = pyplot()
+    if reuse and key in _SPARE:
+        fig, axes, heading = _SPARE.pop(key)
+        if _blank(fig, axes, heading):
+            if heading is not None:
+                heading.set_text(title)
+            _REUSABLE[fig] = (key, axes, heading)
+            return fig, axes
+        plt.close(fig)
     pw, ph = panel_size
     width = left + right + ncols * pw + (ncols - 1) * wspace
     height = bottom + top + nrows * ph + (nrows - 1) * hspace + (0.3 if title else 0.0)
     fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), sharex=sharex, squeeze=False)
-    from matplotlib.ticker import MaxNLocator
-
     for ax in axes.flat:
-        ax.xaxis.set_major_locator(MaxNLocator(X_TICKS))
-        ax.yaxis.set_major_locator(MaxNLocator(X_TICKS))
-        # axis labels at fixed distances: no search of every panel's tick-label boxes at each draw
-        ax.xaxis.set_label_coords(0.5, -LABEL_GAP[0] / ph)
-        ax.yaxis.set_label_coords(-LABEL_GAP[1] / pw, 0.5)
+        _panel_axes(ax, pw, ph)
     fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
                         top=1 - (top + (0.3 if title else 0.0)) / height,
                         wspace=wspace / pw, hspace=hspace / ph)
-    if title:
-        fig.suptitle(title, y=1 - 0.12 / height, va="top", fontsize=10)
+    heading = fig.suptitle(title, y=1 - 0.12 / height, va="top", fontsize=10) if title else None
+    if reuse:
+        _REUSABLE[fig] = (key, axes, heading)
     return fig, axes
+
+
+def close_spare_figures() -> None:
+    """Close the figures that `save` kept for reuse in this process."""
+    import matplotlib.pyplot as plt
+
+    while _SPARE:
+        plt.close(_SPARE.popitem()[1][0])
+
+
+def _panel_axes(ax, pw: float, ph: float) -> None:
+    """A panel's locators (about `X_TICKS` ticks) and axis-label positions (``pw x ph`` inches panel)."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(X_TICKS))
+    ax.yaxis.set_major_locator(MaxNLocator(X_TICKS))
+    # axis labels at fixed distances: no search of every panel's tick-label boxes at each draw
+    ax.xaxis.set_label_coords(0.5, -LABEL_GAP[0] / ph)
+    ax.yaxis.set_label_coords(-LABEL_GAP[1] / pw, 0.5)
+
+
+def _blank(fig, axes, heading) -> bool:
+    """Remove what was drawn on a `panels` figure and reset its panels; False when it has other axes (colour bars)."""
+    if fig.axes != list(axes.flat):
+        return False
+    fw, fh = fig.get_size_inches()
+    rescaled: set = set()
+    for ax in axes.flat:
+        for artist in [*ax.lines, *ax.collections, *ax.texts, *ax.patches, *ax.images, *ax.artists, *ax.tables]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        for loc in ("center", "left", "right"):
+            ax.set_title("", loc=loc)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        for name, shared in (("x", ax.get_shared_x_axes()), ("y", ax.get_shared_y_axes())):
+            if (ax, name) not in rescaled:  # a scale set on one of shared axes is set on all of them
+                getattr(ax, f"set_{name}scale")("linear")  # also the default locators and formatters
+                rescaled.update((a, name) for a in shared.get_siblings(ax))
+        ax.relim()
+        ax.set_autoscale_on(True)
+        pos = ax.get_position()
+        _panel_axes(ax, pos.width * fw, pos.height * fh)
+    for artist in [*fig.texts, *fig.legends, *fig.lines, *fig.patches, *fig.images, *fig.artists]:
+        if artist is not heading:
+            artist.remove()
+    return True
 
 
 def _decade_label(v: float, _pos=None) -> str:
@@ -111,6 +184,93 @@ def log_axis(ax, axis: str = "y") -> None:
     a.set_major_locator(LogLocator(base=10.0, numticks=LOG_TICKS))
     a.set_minor_locator(NullLocator())
     a.set_major_formatter(FuncFormatter(_decade_label))
+
+
+def _tick_layout(axis, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Positions (data), axes fractions and labels of the major ticks that ``axis`` would draw on ``[lo, hi]``.
+
+    The axis' own locator and formatter (public API), filtered to the view
+    interval as matplotlib does (within 1e-10 of its width, in scale space).
+    """
+    locs = np.asarray(axis.get_major_locator()(), dtype=float)
+    scale = axis.get_transform()
+    a, b = scale.transform(np.array([lo, hi], dtype=float))
+    frac = (scale.transform(locs) - a) / (b - a) if locs.size else locs
+    keep = np.abs(frac - np.clip(frac, 0.0, 1.0)) <= 1e-10
+    locs, frac = locs[keep], frac[keep]
+    labels = axis.get_major_formatter().format_ticks(locs) if locs.size else []
+    return locs, frac, labels
+
+
+def static_ticks(fig, axes) -> None:
+    """Draw the major ticks, grid lines and tick labels of ``axes`` as plain artists, then switch matplotlib's off.
+
+    Why: matplotlib builds a ``Tick`` (three Line2D and two Text artists) for
+    every tick at every draw, hidden labels included; in the couple figures
+    that was over half of the drawing time. Here each panel gets ONE
+    LineCollection (grid lines and tick marks, the rc style) and a Text per
+    visible label, at the positions and with the labels of the axis' own
+    locator and formatter (the same as matplotlib would draw: log decades,
+    ``MaxNLocator``, fixed ticks); then both locators become NullLocator.
+    Offset texts (``1e-5`` above the y axis) stay matplotlib's.
+
+    Call it last, when the limits are final (they are not followed
+    afterwards). Honours hidden tick labels (``labelbottom``/``labelleft``,
+    e.g. inner panels of ``sharex``); ticks on the bottom and left only.
+    """
+    import matplotlib as mpl
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import NullLocator
+    from matplotlib.transforms import ScaledTranslation
+
+    rc = mpl.rcParams
+    fw, fh = fig.get_size_inches()
+    grid = mpl.colors.to_rgba(rc["grid.color"], rc["grid.alpha"])
+    plans = []
+    for ax in axes:  # every layout first: shared axes share one locator, nulled afterwards
+        pos = ax.get_position()
+        x_lim, y_lim = ax.get_xlim(), ax.get_ylim()
+        plans.append((ax, pos.width * fw, pos.height * fh,
+                      _tick_layout(ax.xaxis, *x_lim), _tick_layout(ax.yaxis, *y_lim)))
+    for ax, width_in, height_in, (_, fx, x_labels), (_, fy, y_labels) in plans:
+        segments, colors, widths = [], [], []
+        for name, frac, labels, size_in in (("x", fx, x_labels, height_in), ("y", fy, y_labels, width_in)):
+            kw = getattr(ax, f"{name}axis").get_tick_params()
+            grid_on = kw.get("gridOn", rc["axes.grid"] and rc["axes.grid.which"] in ("both", "major"))
+            tick = rc[f"{name}tick.major.size"] / 72 / size_in  # tick length as an axes fraction, outward
+            ends = np.stack([frac, frac], axis=1)
+            across = [([0.0, 1.0], grid_on, grid, rc["grid.linewidth"]),
+                      ([0.0, -tick], kw.get("left" if name == "y" else "bottom", True), rc[f"{name}tick.color"],
+                       rc[f"{name}tick.major.width"])]
+            for span, on, color, lw in across:
+                if on and frac.size:
+                    other = np.broadcast_to(np.asarray(span), ends.shape)
+                    segments.append(np.stack([ends, other] if name == "x" else [other, ends], axis=2))
+                    colors += [color] * frac.size
+                    widths += [lw] * frac.size
+            if not kw.get("labelleft" if name == "y" else "labelbottom", True):
+                continue
+            pad = (rc[f"{name}tick.major.size"] + rc[f"{name}tick.major.pad"]) / 72  # inches, as matplotlib
+            color = rc[f"{name}tick.labelcolor"]
+            color = rc[f"{name}tick.color"] if color == "inherit" else color
+            if name == "x":
+                tr = ax.transAxes + ScaledTranslation(0, -pad, fig.dpi_scale_trans)
+                for f, s in zip(frac, labels):
+                    fig.text(f, 0.0, s, transform=tr, ha="center", va="top", fontsize=rc["xtick.labelsize"],
+                             color=color)
+            else:
+                tr = ax.transAxes + ScaledTranslation(-pad, 0, fig.dpi_scale_trans)
+                for f, s in zip(frac, labels):
+                    fig.text(0.0, f, s, transform=tr, ha="right", va="center_baseline",
+                             fontsize=rc["ytick.labelsize"], color=color)
+        if segments:
+            lines = LineCollection(np.concatenate(segments), colors=colors, linewidths=widths,
+                                   transform=ax.transAxes, clip_on=False, zorder=1.5)
+            ax.add_collection(lines, autolim=False)
+    for ax, *_ in plans:
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(NullLocator())
+            axis.set_minor_locator(NullLocator())
 
 
 def envelope(x: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -178,7 +338,9 @@ def log_magnitude_panel(ax, x: np.ndarray, curves: dict[str, np.ndarray], zero: 
     if top > 0:
         ax.set_ylim(top * 10.0 ** (-span), top * 3)
     else:
-        ax.set_yticks([])
+        from matplotlib.ticker import NullLocator
+
+        ax.yaxis.set_major_locator(NullLocator())  # no y ticks (set_yticks would build Tick objects)
     ax.set_xlim(float(x[0]), float(x[-1]))
 
 
@@ -190,15 +352,67 @@ def diverging_norm(values: np.ndarray):
     return Normalize(vmin=-m, vmax=m)
 
 
-def save(fig, path: str | Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically and close it."""
-    import matplotlib.pyplot as plt
+def png_bytes(rgba: np.ndarray, dpi: float, software: str = "") -> bytes:
+    """A PNG file of an 8-bit image ``rgba`` [height, width, 4]: RGB when it is opaque, else RGBA.
 
+    Rows unfiltered (PNG filter type 0) and zlib level `PNG_COMPRESSION`:
+    on these figures (white background, thin lines) that is 3x less CPU
+    than PIL's encoder (which tries every filter on every row, on RGBA),
+    for files of the same size. ``dpi`` goes into the pHYs chunk,
+    ``software`` into a tEXt chunk.
+    """
+    import struct
+    import zlib
+
+    rgba = np.asarray(rgba, dtype=np.uint8)
+    if rgba.ndim != 3 or rgba.shape[2] != 4:
+        raise ValueError(f"rgba: expected an array [height, width, 4] of uint8, got shape {rgba.shape}")
+    h, w = rgba.shape[:2]
+    opaque = bool((rgba[:, :, 3] == 255).all())
+    channels = 3 if opaque else 4
+    rows = np.empty((h, 1 + w * channels), dtype=np.uint8)
+    rows[:, 0] = 0  # each row's filter type: None
+    pixels = rows[:, 1:].reshape(h, w, channels)
+    for c in range(channels):  # one channel at a time: 5x faster than copying rgba[:, :, :3] at once
+        pixels[:, :, c] = rgba[:, :, c]
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ppm = int(round(dpi / 0.0254))  # pixels per metre
+    return b"".join([
+        b"\x89PNG\r\n\x1a\n",
+        chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2 if opaque else 6, 0, 0, 0)),
+        chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
+        chunk(b"tEXt", b"Software\0" + software.encode("latin-1", "replace")) if software else b"",
+        chunk(b"IDAT", zlib.compress(rows.tobytes(), PNG_COMPRESSION)),
+        chunk(b"IEND", b""),
+    ])
+
+
+def save(fig, path: str | Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` as PNG to ``path`` atomically (`png_bytes`: drawn by Agg, encoded here) and close it."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    spare = _REUSABLE.pop(fig, None)
     try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png",
-                                                          pil_kwargs={"compress_level": PNG_COMPRESSION}))
+        if fig.dpi != dpi:
+            fig.set_dpi(dpi)
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        canvas.draw()
+        data = png_bytes(np.asarray(canvas.buffer_rgba()), dpi,
+                         f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+        return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
     finally:
-        plt.close(fig)
+        if spare is not None and fig.dpi == DPI:  # blanked when the next figure of its layout asks for it
+            old = _SPARE.pop(spare[0], None)
+            if old is not None:
+                plt.close(old[0])
+            _SPARE[spare[0]] = (fig, spare[1], spare[2])
+        else:
+            plt.close(fig)
 
 
 FigureJob = tuple[Callable[..., Path], tuple, dict]

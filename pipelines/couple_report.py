@@ -97,17 +97,20 @@ def _figure_legend(fig, ax=None) -> None:
 
 def versus_angle_figure(theta_deg: np.ndarray, curves: dict[str, np.ndarray], labels, units, title: str):
     """Six panels of amplitude vs gimbal angle; ``curves`` name -> [T, 6] complex."""
-    fig, axes = ps.panels(2, 3, (3.6, 2.4), sharex=True, title=title)
+    from matplotlib.ticker import FixedLocator
+
+    fig, axes = ps.panels(2, 3, (3.6, 2.4), sharex=True, title=title, reuse=True)
     styles = ["o-", "s--", "^:", "d-."]
     for j, ax in enumerate(axes.ravel()):
         for k, ((name, arr), st) in enumerate(zip(curves.items(), styles)):
             ax.plot(theta_deg, np.abs(arr[:, j]), st, color=ps.COLORS[k], label=name, ms=3.5)
         ax.set_title(f"{labels[j]} [{units[j]}]")
-        ax.set_xticks(np.arange(0, 361, 60))
+        ax.xaxis.set_major_locator(FixedLocator(np.arange(0, 361, 60)))  # (set_xticks would build Tick objects)
         ax.set_xlim(-10, 370)
         ax.set_ylim(bottom=0)
         if j >= 3:
             ax.set_xlabel("gimbal angle [deg]")
+    ps.static_ticks(fig, axes.flat)
     _figure_legend(fig, axes[0, 0])
     return fig
 
@@ -123,7 +126,7 @@ def transfer_figure(freq: np.ndarray, curves: dict[str, np.ndarray], labels, uni
     A curve below `common.plotting.ZERO_REL` of the figure's largest is drawn
     as "zero by symmetry".
     """
-    fig, axes = ps.panels(2, 3, (3.6, 2.4), sharex=True, title=title)
+    fig, axes = ps.panels(2, 3, (3.6, 2.4), sharex=True, title=title, reuse=True)
     peaks = {(n, j): float(np.abs(c[:, j]).max()) for n, c in curves.items() for j in range(6)}
     zero = dict(zip(peaks, ps.zero_by_symmetry(list(peaks.values()))))
     for j, ax in enumerate(axes.ravel()):
@@ -133,6 +136,7 @@ def transfer_figure(freq: np.ndarray, curves: dict[str, np.ndarray], labels, uni
         ax.set_title(f"{labels[j]} per unit {input_name} [{u}/{input_unit}]")
         if j >= 3:
             ax.set_xlabel("frequency [Hz]")
+    ps.static_ticks(fig, axes.flat)
     _figure_legend(fig, axes[0, 0])
     return fig
 
@@ -144,7 +148,7 @@ def plot_transfers(path: Path, freq, curves, labels, units, title: str, input_na
 def speed_sweep_figure(rpm: np.ndarray, loads: dict[str, np.ndarray], accels: dict[str, np.ndarray], title: str,
                        marker_rpm: float):
     """1x order amplitude vs wheel speed: loads (rows 1-2) and mount accelerations (rows 3-4); curves [S, 6]."""
-    fig, axes = ps.panels(4, 3, (3.6, 2.0), sharex=True, title=title)
+    fig, axes = ps.panels(4, 3, (3.6, 2.0), sharex=True, title=title, reuse=True)
     for block, curves, labels, units in ((0, loads, LOAD_LABELS, LOAD_UNITS), (1, accels, ACCEL_LABELS, ACCEL_UNITS)):
         peaks = {(n, j): float(np.abs(c[:, j]).max()) for n, c in curves.items() for j in range(6)}
         zero = dict(zip(peaks, ps.zero_by_symmetry(list(peaks.values()))))
@@ -156,6 +160,7 @@ def speed_sweep_figure(rpm: np.ndarray, loads: dict[str, np.ndarray], accels: di
             ax.set_title(f"{labels[j]} [{units[j]}]")
     for ax in axes[-1]:
         ax.set_xlabel("wheel speed [rpm] (1x order: f = rpm/60)")
+    ps.static_ticks(fig, axes.flat)
     _figure_legend(fig)
     return fig
 

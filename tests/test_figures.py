@@ -122,3 +122,99 @@ def test_plate_summary_figure(tmp_path):
     assert frf[0].get_xlim()[1] >= b.modes.frequency_hz[0]
     assert any("first plate mode" in t.get_text() for t in frf[0].texts)
     ps.pyplot().close(fig)
+
+
+def _tick_panels(static: bool):
+    """Panels covering the tick cases: shared x with hidden inner labels, ScalarFormatter with an offset, a
+    log axis of decades, fixed ticks, an axis without ticks."""
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    fig, axes = ps.panels(2, 2, (2.5, 1.8), sharex=True, title="ticks")
+    x = np.linspace(3.0, 297.0, 50)
+    axes[0, 0].plot(x, 1e-5 * (2 + np.sin(x / 30)))  # labels 1.0 ... 3.0 and the offset text 1e-5
+    ps.log_axis(axes[0, 1], "y")
+    axes[0, 1].plot(x, 10.0 ** (-3 + x / 60))
+    axes[0, 1].set_ylim(2e-4, 3e2)
+    axes[1, 0].plot(x, -x)
+    axes[1, 0].yaxis.set_major_locator(FixedLocator([-250, -100, -40, 10]))  # 10 is outside: not drawn
+    axes[1, 1].yaxis.set_major_locator(NullLocator())
+    axes[1, 1].set_xlim(-10, 310)
+    if static:
+        ps.static_ticks(fig, axes.flat)
+    fig.canvas.draw()
+    return fig, axes
+
+
+def _anchor(text):
+    return tuple(np.round(text.get_transform().transform(text.get_position()), 3))
+
+
+def test_static_ticks_draw_what_matplotlib_ticks_would():
+    """Same label strings at the same anchor points (display pixels) and grid/tick lines at the same places as
+    matplotlib's own ticks; inner panels of shared x without labels; the offset text kept."""
+    plt = ps.pyplot()
+    fig, axes = _tick_panels(static=False)
+    expected, grid = set(), []
+    for ax in axes.flat:
+        box = ax.get_window_extent()
+        for axis, lo, hi in ((ax.xaxis, box.x0, box.x1), (ax.yaxis, box.y0, box.y1)):
+            k = 0 if axis is ax.xaxis else 1
+            for tick in axis.get_major_ticks():
+                at = tick.gridline.get_transform().transform(tick.gridline.get_xydata())[0, k]
+                if tick.gridline.get_visible() and lo - 0.01 <= at <= hi + 0.01:
+                    grid.append(round(at, 2))
+                    if tick.label1.get_visible() and tick.label1.get_text():
+                        expected.add((tick.label1.get_text(), _anchor(tick.label1)))
+    offset = axes[0, 0].yaxis.get_offset_text().get_text()
+    plt.close(fig)
+    assert offset == "1e\u22125" and {"1e-3", "1e1", "0", "300", "\u2212250"} <= {s for s, _ in expected}
+
+    fig, axes = _tick_panels(static=True)
+    drawn = {(t.get_text(), _anchor(t)) for t in fig.texts if t.get_text() != "ticks"}
+    assert drawn == expected
+    assert axes[0, 0].yaxis.get_offset_text().get_text() == offset
+    lines = []
+    for ax in axes.flat:
+        assert len(ax.xaxis.get_majorticklocs()) == len(ax.yaxis.get_majorticklocs()) == 0  # none of its own
+        segs = [ax.transAxes.transform(s) for s in ax.collections[0].get_segments()]
+        lines += [round(s[0, 0], 2) if s[0, 0] == s[1, 0] else round(s[0, 1], 2) for s in segs if
+                  np.hypot(*(s[1] - s[0])) > 10]  # grid lines (tick marks are 5 pixels)
+    assert sorted(lines) == sorted(grid)
+    plt.close(fig)
+
+
+def test_reused_figures_are_the_figures_drawn_fresh(theta0_transfers, tmp_path):
+    """A figure drawn on a blanked figure of the same layout writes the same PNG bytes as one drawn from scratch,
+    whatever was drawn before (log transfers after linear angle curves and the other way round)."""
+    f, tr = theta0_transfers
+    theta = np.arange(0.0, 360.0, 30.0)
+    angle_curves = {"flexible plate": np.outer(1 + np.cos(np.radians(theta)), np.arange(1.0, 7.0))}
+    transfers = {"flexible plate": tr.flexible_load[0][:, :, 0], "rigid base": tr.rigid_load[0][:, :, 0]}
+    jobs = [(report.plot_transfers, (f, transfers, LOAD_LABELS, report.LOAD_UNITS, "t", "Fx_g")),
+            (report.plot_versus_angle, (theta, angle_curves, LOAD_LABELS, report.LOAD_UNITS, "a"))]
+    fresh = []
+    for k, (func, args) in enumerate(jobs):
+        ps.close_spare_figures()
+        fresh.append(func(tmp_path / f"fresh{k}.png", *args).read_bytes())
+    ps.close_spare_figures()
+    reused = [func(tmp_path / f"reused{k}.png", *args).read_bytes() for k, (func, args) in enumerate(jobs * 2)]
+    ps.close_spare_figures()
+    assert reused == fresh * 2
+
+
+def test_png_bytes_decode_to_the_image():
+    from PIL import Image
+    import io
+
+    rng = np.random.default_rng(1)
+    rgba = rng.integers(0, 256, (7, 5, 4), dtype=np.uint8)
+    rgba[..., 3] = 255
+    png = ps.png_bytes(rgba, 110, "test")
+    img = Image.open(io.BytesIO(png))
+    assert img.mode == "RGB" and np.array_equal(np.asarray(img), rgba[..., :3])
+    assert round(img.info["dpi"][0]) == 110 and img.info["Software"] == "test"
+    rgba[2, 3, 3] = 7  # not opaque: RGBA
+    img = Image.open(io.BytesIO(ps.png_bytes(rgba, 110)))
+    assert img.mode == "RGBA" and np.array_equal(np.asarray(img), rgba)
+    with pytest.raises(ValueError, match=r"rgba: expected an array \[height, width, 4\]"):
+        ps.png_bytes(rgba[..., :3], 110)
