@@ -71,13 +71,13 @@ def _augmented(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], tuple[in
     return M, samples
 
 
-def _back_substitute(M: NDArray, inv_pivot: NDArray, nz: NDArray | None = None) -> NDArray:
+def _back_substitute(M: NDArray, inv_pivot: NDArray, nz: NDArray | None = None, work: dict | None = None) -> NDArray:
     """Solve the eliminated ``[U | C]`` in place: ``X = U^-1 C`` (``[m, k, N]``, a view of ``M``); ``nz`` skips
     the structural zeros of U (else each row is one product with the rows below and one sum)."""
     m = M.shape[0]
     X = M[:, m:]
-    row = np.empty(X.shape[1:], dtype=np.complex128)
-    buf = np.empty((m - 1,) + X.shape[1:], dtype=np.complex128) if nz is None else None
+    row = workspace_array(work, "row", X.shape[1:])
+    buf = workspace_array(work, "products", (m - 1,) + X.shape[1:]) if nz is None else None
     for i in range(m - 1, -1, -1):
         if nz is None:
             r = m - 1 - i
@@ -171,7 +171,20 @@ def _max_abs_parts(rows: NDArray, out: NDArray | None = None) -> NDArray[np.floa
     return m if out is None else np.maximum(out, m, out=out)
 
 
-def solve_unpivoted_in_place(M: NDArray) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.float64]]:
+def workspace_array(work: dict | None, name: str, shape: tuple[int, ...], dtype=np.complex128) -> NDArray:
+    """An uninitialised array of ``shape``: a view of the buffer ``work[name]`` (grown as needed) when a
+    workspace dict is given, so that repeated blocks reuse memory already mapped, else a new array."""
+    size = int(np.prod(shape, dtype=np.int64))
+    if work is None:
+        return np.empty(shape, dtype=dtype)
+    buf = work.get(name)
+    if buf is None or buf.size < size or buf.dtype != dtype:
+        buf = work[name] = np.empty(size, dtype=dtype)
+    return buf[:size].reshape(shape)
+
+
+def solve_unpivoted_in_place(M: NDArray, work: dict | None = None
+                             ) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.float64]]:
     """Solve the augmented stack ``M = [A | B]`` ``[m, m + k, N]`` in place, without row exchanges.
 
     Returns ``(X, growth, ratio)`` per sample: ``X = A^-1 B`` ``[m, k, N]`` (a
@@ -181,15 +194,16 @@ def solve_unpivoted_in_place(M: NDArray) -> tuple[NDArray[np.complex128], NDArra
     times that of a backward-stable solve: re-solve the samples where it is
     large) and the pivot ratio ``max |u_jj| / min |u_jj|`` as in `solve`.
     Dense: no sparsity bookkeeping; one NumPy call per rank-one update.
+    ``work``: a dict of scratch buffers reused from call to call (`workspace_array`).
     """
     m, n = M.shape[0], M.shape[2]
     k = M.shape[1] - m
     a_max = _max_abs_parts(M[:, :m])
     u_max = np.zeros(2 * n)
-    inv_pivot = np.empty((m, n), dtype=np.complex128)
-    pivot_mag = np.empty((m, n))
-    lbuf = np.empty((m - 1, n), dtype=np.complex128)
-    tbuf = np.empty((m - 1) * (m + k - 1) * n, dtype=np.complex128)
+    inv_pivot = workspace_array(work, "inv_pivot", (m, n))
+    pivot_mag = workspace_array(work, "pivot_mag", (m, n), np.float64)
+    lbuf = workspace_array(work, "multipliers", (m - 1, n))
+    tbuf = workspace_array(work, "update", ((m - 1) * (m + k - 1) * n,))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for j in range(m):  # row j of U is final here
             _max_abs_parts(M[j, j:m], u_max)
@@ -203,7 +217,7 @@ def solve_unpivoted_in_place(M: NDArray) -> tuple[NDArray[np.complex128], NDArra
                 M[j + 1:, j + 1:] -= t
         growth = np.maximum(u_max[0::2], u_max[1::2]) / np.maximum(a_max[0::2], a_max[1::2])
         ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
-        X = _back_substitute(M, inv_pivot)
+        X = _back_substitute(M, inv_pivot, work=work)
     growth[~np.isfinite(growth)] = np.inf
     ratio[~np.isfinite(ratio)] = np.inf
     return X, growth, ratio

@@ -121,15 +121,16 @@ def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
     return X.reshape((m, k) + samples), estimate.reshape(samples)
 
 
-def _solve_in_place(M: NDArray, originals) -> tuple[NDArray, NDArray]:
+def _solve_in_place(M: NDArray, originals, work: dict | None = None) -> tuple[NDArray, NDArray]:
     """Solve the augmented stack ``M = [S | rhs]`` ``[m, m + k, N]`` in place; returns ``(X, estimate)``.
 
     Elimination without row exchanges (`bt.solve_unpivoted_in_place`); samples
     whose growth exceeds `GROWTH_LIMIT` are re-solved by LAPACK (partial
     pivoting) from ``originals(idx) -> (S [r, m, m], rhs [r, m, k])``, their
     estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
+    ``work``: scratch buffers reused between calls (`bt.workspace_array`).
     """
-    X, growth, estimate = bt.solve_unpivoted_in_place(M)
+    X, growth, estimate = bt.solve_unpivoted_in_place(M, work)
     redo = np.flatnonzero(growth > GROWTH_LIMIT)
     if redo.size:
         S_r, rhs_r = originals(redo)
@@ -140,12 +141,20 @@ def _solve_in_place(M: NDArray, originals) -> tuple[NDArray, NDArray]:
     return X, estimate
 
 
-def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
+def _combine(coef: NDArray[np.float64], terms: NDArray[np.complex128], out: NDArray | None = None
+             ) -> NDArray[np.complex128]:
     """``sum_k coef[t, k] terms[k]`` for every angle t: ``[T, *rest]`` from ``terms [K, *rest]``.
 
-    One real matrix product (real and imaginary parts side by side)."""
+    One real matrix product (real and imaginary parts side by side), written into ``out`` when given
+    (any array whose trailing ``rest`` axes are contiguous, e.g. a slice of a larger output)."""
     K, rest = terms.shape[0], terms.shape[1:]
-    return (coef @ terms.view(np.float64).reshape(K, -1)).view(np.complex128).reshape((coef.shape[0],) + rest)
+    if out is None:
+        out = np.empty((coef.shape[0],) + rest, dtype=np.complex128)
+    flat = out.view(np.float64).reshape(out.shape[0], -1)
+    if not np.shares_memory(flat, out):
+        raise ValueError("_combine: out must have contiguous trailing axes")
+    np.matmul(coef, terms.view(np.float64).reshape(K, -1), out=flat)
+    return out
 
 
 def _row_selection(R: NDArray) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
@@ -194,8 +203,7 @@ class _CMGSide:
     """Angle-independent parts of one set of samples: P, b entry-major (``[6, 6, n]``, ``[6, k, n]``), the bracket.
 
     ``Y11``, ``Y21``, ``Y12``, ``Y22`` (stacked ``[n, 6, 6]``) are the bracket's receptances at c1 and c2
-    (only the flexible case needs them: on the rigid base ``lambda1 = Y22^-1 Y21 = T^-T`` exactly, with
-    ``u_c2 = T u_c1``, so ``rigid_transfer`` holds that constant instead)."""
+    (the flexible case only); ``inverse_transfer`` is ``T^-1`` for ``u_c2 = T u_c1``."""
 
     def __init__(self, params: cmg.CMGParams, omega: NDArray, spin, forces: NDArray | None, flexible: bool = True):
         n = omega.size
@@ -218,8 +226,9 @@ class _CMGSide:
         self.P = X[g].swapaxes(0, 1) + Gamma  # [6, 6, n]
         Xf = X[fw].swapaxes(0, 1)  # Y_I[g, fw] entry-major
         self.b = np.ascontiguousarray(Xf) if forces is None else np.einsum("ijn,nj->in", Xf, forces)[:, None]
-        Tr = point_transfer(bracket.rigid_points["bracket_c2"])  # u_c2 = T u_c1
-        self.rigid_transfer = point_transfer(-bracket.rigid_points["bracket_c2"]).T  # T^-T exactly
+        offset = bracket.rigid_points["bracket_c2"]
+        Tr = point_transfer(offset)  # u_c2 = T u_c1
+        self.inverse_transfer = point_transfer(-offset)  # T^-1 exactly
         if flexible:
             Zb = dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G)
             Y = bt.transpose_samples(_solve_entry_major(Zb, eye, "bracket"))
@@ -263,14 +272,15 @@ def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, p
                        THREADS if threads is None else threads)
 
 
-def _flexible_block(fs: slice, c6, c3, S_terms, rhs_terms, L, A, out_load, out_acc) -> None:
+def _flexible_block(fs: slice, c6, c3, S_terms, rhs_terms, L, A, out_load, out_acc, work: dict) -> None:
     """Interface solves of the frequencies ``fs`` (of the chunk's per-frequency arrays) at every angle,
     written into ``out_load``/``out_acc`` ``[T, fs, 6, k]``.
 
     ``[S | rhs]`` is combined straight into the working array, eliminated in
-    place, and the solution multiplied by ``L``/``A`` into the outputs."""
+    place, and the solution multiplied by ``L``/``A`` into the outputs; ``work`` holds the scratch arrays
+    reused from block to block (fresh memory costs a page fault per 4 kB on first touch)."""
     T, nb, k = c6.shape[0], fs.stop - fs.start, rhs_terms.shape[1]
-    M = np.empty((6, 6 + k, T, nb), dtype=np.complex128)
+    M = bt.workspace_array(work, "interface", (6, 6 + k, T, nb))
     Mf = M.view(np.float64)
     np.matmul(c6, S_terms[..., fs].view(np.float64), out=Mf[:, :6])
     np.matmul(c3, rhs_terms[..., fs].view(np.float64), out=Mf[:, 6:])
@@ -281,14 +291,15 @@ def _flexible_block(fs: slice, c6, c3, S_terms, rhs_terms, L, A, out_load, out_a
         return (np.einsum("rk,ijkr->rij", c6[t], S_terms[:, :, :, f]),
                 np.einsum("rk,ijkr->rij", c3[t], rhs_terms[:, :, :, f]))
 
-    X, estimate = _solve_in_place(M.reshape(6, 6 + k, T * nb), originals)
+    X, estimate = _solve_in_place(M.reshape(6, 6 + k, T * nb), originals, work)
     _check(estimate, "gimbal-joint interface")
-    y = bt.transpose_samples(X.reshape(6, k, T, nb))  # [T, nb, 6, k] = D^-1 (joint load on c1)
+    y = bt.workspace_array(work, "solution", (T, nb, 6, k))  # D^-1 (joint load on c1)
+    np.copyto(y, np.moveaxis(X.reshape(6, k, T, nb), (0, 1), (-2, -1)))
     np.matmul(L[fs], y, out=out_load)
     np.matmul(A[fs], y, out=out_acc)
 
 
-def _flexible_case(side: _CMGSide, omega: NDArray, H: NDArray, c6, c3, out_load, out_acc) -> None:
+def _flexible_case(side: _CMGSide, omega: NDArray, H: NDArray, c6, c3, out_load, out_acc, work: dict) -> None:
     """Mount loads and accelerations on the plate ``[T, n, 6, k]`` of one chunk of frequencies, in blocks."""
     lam1 = _solve(side.Y22 + H, side.Y21, "bracket-plate mount")
     Q = bt.entry_major(side.Y11 - side.Y12 @ lam1)
@@ -304,25 +315,29 @@ def _flexible_case(side: _CMGSide, omega: NDArray, H: NDArray, c6, c3, out_load,
     step = max(1, BLOCK_SAMPLES // max(T, 1))
     for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
         fs = slice(s0, min(n, s0 + step))
-        _flexible_block(fs, c6, c3, S_terms, rhs_terms, L, A, out_load[:, fs], out_acc[:, fs])
+        _flexible_block(fs, c6, c3, S_terms, rhs_terms, L, A, out_load[:, fs], out_acc[:, fs], work)
 
 
 def _rigid_case(side: _CMGSide, c3: NDArray, out: NDArray) -> None:
-    """Loads on the rigid base ``T^-T R mu`` (``mu = P^-1 b``: three angle terms) into ``out [T, n, 6, k]``."""
+    """Loads on the rigid base ``T^-T R mu`` (``mu = P^-1 b``: three angle terms) into ``out [T, n, 6, k]``.
+
+    (The grounded bracket passes the joint load at c1 to the base statically: ``lambda1 = Y22^-1 Y21 = T^-T``
+    exactly, whatever its mass.)"""
     mu = _solve_entry_major(side.P, side.b, "gimbal joint on the rigid base")  # [6, k, n]
     m, k, n = mu.shape
-    C = np.stack([side.rigid_transfer @ R for R in rotation_terms()]).reshape(3 * m, m)  # real [3 * 6, 6]
+    C = np.stack([side.inverse_transfer.T @ R for R in rotation_terms()]).reshape(3 * m, m)  # real [3 * 6, 6]
     terms = (C @ mu.view(np.float64).reshape(m, -1)).view(np.complex128).reshape(3, m, k, n)
-    out[...] = _combine(c3, np.ascontiguousarray(np.moveaxis(terms, -1, 1)))  # terms as [3, n, 6, k]
+    _combine(c3, np.ascontiguousarray(np.moveaxis(terms, -1, 1)), out)  # terms as [3, n, 6, k]
 
 
-def _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch: slice) -> None:
-    """Every result of the frequencies ``ch``, written into ``outputs`` (flexible load, accel, rigid load)."""
+def _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch: slice, work: dict) -> None:
+    """Every result of the frequencies ``ch``, written into ``outputs`` (flexible load, accel, rigid load);
+    ``work``: the calling thread's scratch buffers."""
     spin_ch = spin if np.ndim(spin) == 0 else np.asarray(spin)[ch]
     side = _CMGSide(params, omega[ch], spin_ch, None if forces is None else forces[ch], flexible=H is not None)
     flex_load, flex_acc, rigid_load = outputs
     if H is not None:
-        _flexible_case(side, omega[ch], H[ch], c6, c3, flex_load[:, ch], flex_acc[:, ch])
+        _flexible_case(side, omega[ch], H[ch], c6, c3, flex_load[:, ch], flex_acc[:, ch], work)
     if rigid:
         _rigid_case(side, c3, rigid_load[:, ch])
 
@@ -337,12 +352,18 @@ def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid, 
     outputs = [np.empty((T, n, 6, k), dtype=np.complex128) if want else None
                for want in (H is not None, H is not None, rigid)]
     chunks = [slice(s0, min(n, s0 + CHUNK_FREQUENCIES)) for s0 in range(0, n, CHUNK_FREQUENCIES)]
-    job = lambda ch: _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch)  # noqa: E731
-    if threads > 1 and len(chunks) > 1:
-        with ThreadPoolExecutor(min(threads, len(chunks)), thread_name_prefix="cmg_receptance") as pool:
-            for f in [pool.submit(job, ch) for ch in chunks]:
+    todo = iter(chunks)  # shared by the workers (next() on a list iterator is atomic under the GIL)
+
+    def worker():
+        work: dict = {}
+        for ch in todo:
+            _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch, work)
+
+    threads = min(threads, len(chunks))
+    if threads > 1:
+        with ThreadPoolExecutor(threads, thread_name_prefix="cmg_receptance") as pool:
+            for f in [pool.submit(worker) for _ in range(threads)]:
                 f.result()
     else:
-        for ch in chunks:
-            job(ch)
+        worker()
     return tuple(outputs)
