@@ -151,9 +151,12 @@ def _blank(fig, axes, heading) -> bool:
         if ax.get_legend() is not None:
             ax.get_legend().remove()
         for loc in ("center", "left", "right"):
-            ax.set_title("", loc=loc)
-        ax.set_xlabel("")
-        ax.set_ylabel("")
+            if ax.get_title(loc):
+                ax.set_title("", loc=loc)
+        if ax.get_xlabel():
+            ax.set_xlabel("")
+        if ax.get_ylabel():
+            ax.set_ylabel("")
         for name, shared in (("x", ax.get_shared_x_axes()), ("y", ax.get_shared_y_axes())):
             if (ax, name) not in rescaled:  # a scale set on one of shared axes is set on all of them
                 getattr(ax, f"set_{name}scale")("linear")  # also the default locators and formatters
@@ -341,7 +344,9 @@ def log_magnitude_panel(ax, x: np.ndarray, curves: dict[str, np.ndarray], zero: 
         from matplotlib.ticker import NullLocator
 
         ax.yaxis.set_major_locator(NullLocator())  # no y ticks (set_yticks would build Tick objects)
-    ax.set_xlim(float(x[0]), float(x[-1]))
+    lim = (float(x[0]), float(x[-1]))
+    if ax.get_autoscalex_on() or ax.get_xlim() != lim:  # once for shared x axes (each call sets all of them)
+        ax.set_xlim(*lim)
 
 
 def diverging_norm(values: np.ndarray):

@@ -100,13 +100,14 @@ def versus_angle_figure(theta_deg: np.ndarray, curves: dict[str, np.ndarray], la
     from matplotlib.ticker import FixedLocator
 
     fig, axes = ps.panels(2, 3, (3.6, 2.4), sharex=True, title=title, reuse=True)
+    # the x axis is shared: its limits and ticks once for all panels (set_xticks would build Tick objects)
+    axes[0, 0].xaxis.set_major_locator(FixedLocator(np.arange(0, 361, 60)))
+    axes[0, 0].set_xlim(-10, 370)
     styles = ["o-", "s--", "^:", "d-."]
     for j, ax in enumerate(axes.ravel()):
         for k, ((name, arr), st) in enumerate(zip(curves.items(), styles)):
             ax.plot(theta_deg, np.abs(arr[:, j]), st, color=ps.COLORS[k], label=name, ms=3.5)
         ax.set_title(f"{labels[j]} [{units[j]}]")
-        ax.xaxis.set_major_locator(FixedLocator(np.arange(0, 361, 60)))  # (set_xticks would build Tick objects)
-        ax.set_xlim(-10, 370)
         ax.set_ylim(bottom=0)
         if j >= 3:
             ax.set_xlabel("gimbal angle [deg]")
