@@ -189,8 +189,8 @@ def log_axis(ax, axis: str = "y") -> None:
     a.set_major_formatter(FuncFormatter(_decade_label))
 
 
-def _tick_layout(axis, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Positions (data), axes fractions and labels of the major ticks that ``axis`` would draw on ``[lo, hi]``.
+def _tick_layout(axis, lo: float, hi: float) -> tuple[np.ndarray, list[str]]:
+    """Positions (axes fractions) and labels of the major ticks that ``axis`` would draw on ``[lo, hi]``.
 
     The axis' own locator and formatter (public API), filtered to the view
     interval as matplotlib does (within 1e-10 of its width, in scale space).
@@ -201,8 +201,7 @@ def _tick_layout(axis, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray, li
     frac = (scale.transform(locs) - a) / (b - a) if locs.size else locs
     keep = np.abs(frac - np.clip(frac, 0.0, 1.0)) <= 1e-10
     locs, frac = locs[keep], frac[keep]
-    labels = axis.get_major_formatter().format_ticks(locs) if locs.size else []
-    return locs, frac, labels
+    return frac, (axis.get_major_formatter().format_ticks(locs) if locs.size else [])
 
 
 def static_ticks(fig, axes) -> None:
@@ -235,7 +234,7 @@ def static_ticks(fig, axes) -> None:
         x_lim, y_lim = ax.get_xlim(), ax.get_ylim()
         plans.append((ax, pos.width * fw, pos.height * fh,
                       _tick_layout(ax.xaxis, *x_lim), _tick_layout(ax.yaxis, *y_lim)))
-    for ax, width_in, height_in, (_, fx, x_labels), (_, fy, y_labels) in plans:
+    for ax, width_in, height_in, (fx, x_labels), (fy, y_labels) in plans:
         segments, colors, widths = [], [], []
         for name, frac, labels, size_in in (("x", fx, x_labels, height_in), ("y", fy, y_labels, width_in)):
             kw = getattr(ax, f"{name}axis").get_tick_params()

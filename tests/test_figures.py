@@ -200,6 +200,13 @@ def test_reused_figures_are_the_figures_drawn_fresh(theta0_transfers, tmp_path):
     reused = [func(tmp_path / f"reused{k}.png", *args).read_bytes() for k, (func, args) in enumerate(jobs * 2)]
     ps.close_spare_figures()
     assert reused == fresh * 2
+    # a figure that gained other axes (a colour bar) is not handed out again
+    fig, axes = ps.panels(1, 2, title="c", reuse=True)
+    fig.colorbar(axes[0, 0].imshow(np.eye(3)), ax=axes[0, 0])
+    ps.save(fig, tmp_path / "c.png")
+    again, _ = ps.panels(1, 2, title="c", reuse=True)
+    assert again is not fig and len(again.axes) == 2
+    ps.pyplot().close(again)
 
 
 def test_png_bytes_decode_to_the_image():
