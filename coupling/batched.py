@@ -189,16 +189,18 @@ def solve_unpivoted_in_place(M: NDArray, work: dict | None = None
 
     Returns ``(X, growth, ratio)`` per sample: ``X = A^-1 B`` ``[m, k, N]`` (a
     view of ``M``, whose first ``m`` columns then hold U), the growth factor
-    ``max |u_ij| / max |a_ij|`` with ``|z|`` measured as ``max(|Re z|, |Im z|)``
-    (within a factor 2 of the modulus; the error is bounded by the growth
-    times that of a backward-stable solve: re-solve the samples where it is
-    large) and the pivot ratio ``max |u_jj| / min |u_jj|`` as in `solve`.
+    ``max |u_ij| / max |a_jj|`` with ``|z|`` measured as ``max(|Re z|, |Im z|)``
+    (within a factor 2 of the modulus; the diagonal of A instead of all of it
+    is 6 entries instead of 36 and over- rather than underestimates the
+    growth; the error is bounded by the growth times that of a
+    backward-stable solve: re-solve the samples where it is large) and the
+    pivot ratio ``max |u_jj| / min |u_jj|`` as in `solve`.
     Dense: no sparsity bookkeeping; one NumPy call per rank-one update.
     ``work``: a dict of scratch buffers reused from call to call (`workspace_array`).
     """
     m, n = M.shape[0], M.shape[2]
     k = M.shape[1] - m
-    a_max = _max_abs_parts(M[:, :m])
+    a_max = _max_abs_parts(M[np.arange(m), np.arange(m)])  # diagonal: a lower bound of max |a_ij|
     u_max = np.zeros(2 * n)
     inv_pivot = workspace_array(work, "inv_pivot", (m, n))
     pivot_mag = workspace_array(work, "pivot_mag", (m, n), np.float64)

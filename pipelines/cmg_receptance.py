@@ -77,7 +77,21 @@ def _solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
 
 
 def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
-    """``A^-1 B`` for entry-major ``A [m, m, n]``, ``B [m, k, n]``, equilibrated (``D A D``), checked."""
+    """``A^-1 B`` for entry-major ``A [m, m, n]``, ``B [m, k, n]``, equilibrated (``D A D``), checked.
+
+    A diagonal ``A`` (zero off the diagonal in every sample, e.g. a lumped mass or uncoupled joint
+    springs) is divided out directly, with the same operations as the general path (same bits): its
+    equilibrated pivot ratio is 1 (``inf`` where a pivot is 0)."""
+    m = A.shape[0]
+    if not np.any(A[~np.eye(m, dtype=bool)]):
+        diag = A[np.arange(m), np.arange(m)]  # [m, n]
+        s = bt._magnitude(diag)
+        _check(np.where(np.all(s > 0, axis=0), 1.0, np.inf), what)
+        s[s <= 0] = 1.0
+        d = 1.0 / np.sqrt(s)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_pivot = np.divide(1.0, diag * (d * d))
+        return ((B * d[:, None]) * inv_pivot[:, None]) * d[:, None]
     d = bt.equilibration(A)
     X, ratio = bt.solve(A * (d[:, None] * d[None, :]), B * d[:, None])
     _check(ratio, what)
@@ -168,20 +182,16 @@ def _row_selection(R: NDArray) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
 def _rotated(X: NDArray) -> NDArray[np.complex128]:
     """The terms of ``R X R^T`` for `_angle_coefficients`' ``[1, cos, sin, cos^2, cos sin, sin^2]``, entry-major:
     ``[6, 6, 6 terms, n]`` from ``X [6, 6, n]``. Each rotation term has one nonzero per row (a signed selection),
-    so ``R_a X R_b^T`` is a gather of rows and columns, scaled."""
+    so ``R_a X R_b^T`` is a gather of rows and columns, scaled; only its nonzero rows and columns are gathered
+    (84 of the 216 entries of the six terms are not zero)."""
     sel = [_row_selection(R) for R in rotation_terms()]
-
-    def term(a, b):
-        (ca, va), (cb, vb) = sel[a], sel[b]
-        return X[ca][:, cb] * (va[:, None] * vb[None, :])[:, :, None]
-
-    out = np.empty(X.shape[:2] + (6,) + X.shape[2:], dtype=np.complex128)
-    out[:, :, 0] = term(0, 0)
-    out[:, :, 1] = term(0, 1) + term(1, 0)
-    out[:, :, 2] = term(0, 2) + term(2, 0)
-    out[:, :, 3] = term(1, 1)
-    out[:, :, 4] = term(1, 2) + term(2, 1)
-    out[:, :, 5] = term(2, 2)
+    out = np.zeros(X.shape[:2] + (6,) + X.shape[2:], dtype=np.complex128)
+    for t, pairs in enumerate(([(0, 0)], [(0, 1), (1, 0)], [(0, 2), (2, 0)], [(1, 1)], [(1, 2), (2, 1)], [(2, 2)])):
+        out_t = out[:, :, t]
+        for a, b in pairs:
+            (ca, va), (cb, vb) = sel[a], sel[b]
+            i, j = np.flatnonzero(va), np.flatnonzero(vb)
+            out_t[np.ix_(i, j)] += X[np.ix_(ca[i], cb[j])] * (va[i, None] * vb[None, j])[:, :, None]
     return out
 
 
