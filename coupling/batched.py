@@ -100,54 +100,6 @@ def _span(idx: list[int]) -> slice | NDArray[np.intp]:
     return np.array(idx, dtype=np.intp)
 
 
-def solve(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
-    """``X = A^-1 B`` per sample and the pivot ratio ``max |u_jj| / min |u_jj|`` of the LU factors.
-
-    ``A [m, m, ...]``, ``B [m, k, ...]`` (same sample shape). Entries that are
-    zero in every sample stay untouched: the elimination follows the union of
-    the sparsity patterns over the samples (pivoting rows share their
-    patterns), so a sparse dynamic stiffness (a few couplings per DOF) costs
-    little more than its nonzeros. A sample with an exactly singular matrix
-    gets a ratio of ``inf`` (and non-finite ``X``).
-    """
-    M, samples = _augmented(A, B)
-    m, n = M.shape[0], M.shape[2]
-    k = M.shape[1] - m
-    nz = np.any(M != 0, axis=2)  # [m, m + k] structural pattern (union over samples)
-    inv_pivot = np.empty((m, n), dtype=np.complex128)
-    pivot_mag = np.empty((m, n))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for j in range(m):
-            below = [i for i in range(j + 1, m) if nz[i, j]]
-            if below:
-                cand = np.array([j] + below)
-                p = np.argmax(_magnitude(M[cand, j]), axis=0)
-                swap = np.flatnonzero(p)
-                if swap.size:
-                    rows = cand[p[swap]]
-                    row_j = M[j, j:, swap]  # [s, m + k - j] (fancy indexing puts the samples first)
-                    M[j, j:, swap] = M[rows, j:, swap]
-                    M[rows, j:, swap] = row_j
-                    nz[cand, j:] = nz[cand, j:].any(axis=0)
-            piv = M[j, j]
-            pivot_mag[j] = _magnitude(piv)
-            np.divide(1.0, piv, out=inv_pivot[j])
-            cols = [c for c in range(j + 1, m + k) if nz[j, c]]
-            if below and cols:
-                r, c = _span(below), _span(cols)
-                l = M[r, j] * inv_pivot[j]  # [rows, n]
-                if isinstance(r, slice) and isinstance(c, slice):
-                    M[r, c] -= l[:, None] * M[j, None, c]
-                else:
-                    ix = np.ix_(np.arange(m)[r], np.arange(m + k)[c])
-                    M[ix] -= l[:, None] * M[j, c][None]
-                nz[np.ix_(below, cols)] = True
-        X = _back_substitute(M, inv_pivot, nz)
-        ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
-    ratio[~np.isfinite(ratio)] = np.inf
-    return X.reshape((m, k) + samples), ratio.reshape(samples)
-
-
 def solve_unpivoted(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.float64]]:
     """``X = A^-1 B`` by elimination without row exchanges, with its growth factor and pivot ratio per sample.
 
@@ -220,6 +172,52 @@ def solve_unpivoted_in_place(M: NDArray, work: dict | None = None
         growth = np.maximum(u_max[0::2], u_max[1::2]) / np.maximum(a_max[0::2], a_max[1::2])
         ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
         X = _back_substitute(M, inv_pivot, work=work)
+    growth[~np.isfinite(growth)] = np.inf
+    ratio[~np.isfinite(ratio)] = np.inf
+    return X, growth, ratio
+
+
+def solve_unpivoted_sparse_in_place(M: NDArray, pattern: NDArray
+                                    ) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.float64]]:
+    """`solve_unpivoted_in_place` for an augmented ``M = [A | B]`` ``[m, m + k, N]`` with structural zeros:
+    ``pattern [m, m + k]`` is True where an entry is nonzero in some sample.
+
+    Entries that are zero in every sample are skipped (the elimination follows
+    the union pattern and its fill-in, fixed because rows are never
+    exchanged), so a sparse dynamic stiffness costs little more than its
+    nonzeros. Same ``(X, growth, ratio)``; the growth is measured on U's
+    pattern against the diagonal of A.
+    """
+    m, n = M.shape[0], M.shape[2]
+    nz = np.array(pattern, dtype=bool)
+    a_max = _max_abs_parts(M[np.arange(m), np.arange(m)])
+    u_max = np.zeros(2 * n)
+    inv_pivot = np.empty((m, n), dtype=np.complex128)
+    pivot_mag = np.empty((m, n))
+    l = np.empty(n, dtype=np.complex128)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(m):  # row j of U is final here
+            for c in range(j, m):
+                if nz[j, c]:
+                    _max_abs_parts(M[j, c], u_max)
+            piv = M[j, j]
+            np.add(np.abs(piv.real), np.abs(piv.imag), out=pivot_mag[j])
+            np.divide(1.0, piv, out=inv_pivot[j])
+            cols = [c for c in range(j + 1, M.shape[1]) if nz[j, c]]
+            if not cols:
+                continue
+            span = _span(cols)
+            for i in range(j + 1, m):
+                if nz[i, j]:
+                    np.multiply(M[i, j], inv_pivot[j], out=l)
+                    if isinstance(span, slice):
+                        M[i, span] -= l * M[j, span]
+                    else:
+                        M[i, span] = M[i, span] - l * M[j, span]
+                    nz[i, cols] = True
+        growth = np.maximum(u_max[0::2], u_max[1::2]) / np.maximum(a_max[0::2], a_max[1::2])
+        ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
+        X = _back_substitute(M, inv_pivot, nz)
     growth[~np.isfinite(growth)] = np.inf
     ratio[~np.isfinite(ratio)] = np.inf
     return X, growth, ratio

@@ -93,8 +93,18 @@ def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex1
             inv_pivot = np.divide(1.0, diag * (d * d))
         return ((B * d[:, None]) * inv_pivot[:, None]) * d[:, None]
     d = bt.equilibration(A)
-    X, ratio = bt.solve(A * (d[:, None] * d[None, :]), B * d[:, None])
-    _check(ratio, what)
+    k = B.shape[1]
+    dd = d[:, None] * d[None, :]
+    M = np.empty((m, m + k) + A.shape[2:], dtype=np.complex128)
+    np.multiply(A, dd, out=M[:, :m])
+    np.multiply(B, d[:, None], out=M[:, m:])
+    pattern = np.any(M.reshape(m, m + k, -1) != 0, axis=2)  # union over the samples
+
+    def originals(idx):
+        return (np.moveaxis(A[:, :, idx] * dd[:, :, idx], -1, 0), np.moveaxis(B[:, :, idx] * d[:, None, idx], -1, 0))
+
+    X, estimate = _solve_in_place(M, originals, pattern=None if pattern.all() else pattern)
+    _check(estimate, what)
     X *= d[:, None]
     return X
 
@@ -135,7 +145,8 @@ def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
     return X.reshape((m, k) + samples), estimate.reshape(samples)
 
 
-def _solve_in_place(M: NDArray, originals, work: dict | None = None) -> tuple[NDArray, NDArray]:
+def _solve_in_place(M: NDArray, originals, work: dict | None = None, pattern: NDArray | None = None
+                    ) -> tuple[NDArray, NDArray]:
     """Solve the augmented stack ``M = [S | rhs]`` ``[m, m + k, N]`` in place; returns ``(X, estimate)``.
 
     Elimination without row exchanges (`bt.solve_unpivoted_in_place`); samples
@@ -144,11 +155,17 @@ def _solve_in_place(M: NDArray, originals, work: dict | None = None) -> tuple[ND
     estimate then ``max |y| / max |rhs|`` (a lower bound for ``|S| ~ 1``).
     ``work``: scratch buffers reused between calls (`bt.workspace_array`).
     """
-    X, growth, estimate = bt.solve_unpivoted_in_place(M, work)
+    if pattern is not None:
+        X, growth, estimate = bt.solve_unpivoted_sparse_in_place(M, pattern)
+    else:
+        X, growth, estimate = bt.solve_unpivoted_in_place(M, work)
     redo = np.flatnonzero(growth > GROWTH_LIMIT)
     if redo.size:
         S_r, rhs_r = originals(redo)
-        ys = np.linalg.solve(S_r, rhs_r)
+        try:
+            ys = np.linalg.solve(S_r, rhs_r)
+        except np.linalg.LinAlgError as e:  # an exactly singular sample: the engine names the DOFs
+            raise FastPathDeclined(f"singular system ({e})") from e
         X[:, :, redo] = np.moveaxis(ys, 0, -1)
         with np.errstate(divide="ignore", invalid="ignore"):
             estimate[redo] = np.nan_to_num(_size(ys) / _size(rhs_r), nan=np.inf)

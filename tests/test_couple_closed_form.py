@@ -23,31 +23,6 @@ def plate(coarse_plate_file):
     return read_plate(coarse_plate_file)
 
 
-def test_batched_solve_equals_lapack_dense_sparse_and_singular():
-    rng = np.random.default_rng(3)
-    n = 500
-    units = np.logspace(-9, -3, 6)  # mixed units force row exchanges
-    A = (rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6))) * units[:, None] * units[None, :]
-    B = rng.standard_normal((n, 6, 4)) + 1j * rng.standard_normal((n, 6, 4))
-    X, ratio = bt.solve(bt.entry_major(A), bt.entry_major(B))
-    ref = np.linalg.solve(A, B)
-    assert rel(bt.transpose_samples(X), ref) < 1e-12 and np.all(np.isfinite(ratio))
-    # a sparse 12 x 12 pattern (a tridiagonal chain plus one far coupling) with identity columns
-    S = np.zeros((n, 12, 12), dtype=complex)
-    i = np.arange(12)
-    S[:, i, i] = rng.uniform(1, 2, (n, 12)) + 0.1j
-    S[:, i[:-1], i[1:]] = S[:, i[1:], i[:-1]] = -0.4 * rng.uniform(0.5, 1, (n, 11))
-    S[:, 0, 11] = 0.9
-    E = np.zeros((n, 12, 6))
-    E[:, 6 + np.arange(6), np.arange(6)] = 1.0
-    X, _ = bt.solve(bt.entry_major(S), bt.entry_major(E))
-    assert rel(bt.transpose_samples(X), np.linalg.solve(S, E)) < 1e-13
-    A[7] = 0.0
-    A[7, :, 0] = 1.0  # rank one
-    _, ratio = bt.solve(bt.entry_major(A), bt.entry_major(B))
-    assert ratio[7] > 1e15 and np.all(ratio[:7] < 1e12)
-
-
 def test_unpivoted_solve_flags_and_the_interface_solve_redoes_samples_that_need_row_exchanges():
     rng = np.random.default_rng(5)
     n = 300
@@ -198,3 +173,28 @@ def test_chunks_and_threads_match_the_engine_and_each_other_bit_for_bit(plate):
     errs = [rel(c, getattr(engine, k)) for c, k in zip(two, ("flexible_load", "flexible_accel", "rigid_load"))]
     print("chunked closed form vs engine:", [f"{e:.1e}" for e in errs])
     assert max(errs) < 1e-10
+
+
+def test_sparse_unpivoted_solve_equals_lapack_and_flags_what_needs_row_exchanges():
+    """The structural-zero elimination (the dynamic stiffness of substructure I) against LAPACK."""
+    rng = np.random.default_rng(8)
+    n = 400
+    S = np.zeros((n, 12, 12), dtype=complex)
+    i = np.arange(12)
+    S[:, i, i] = rng.uniform(1, 2, (n, 12)) + 0.1j
+    S[:, i[:-1], i[1:]] = S[:, i[1:], i[:-1]] = -0.4 * rng.uniform(0.5, 1, (n, 11))
+    S[:, 0, 11] = 0.9  # fill-in across the whole last column
+    S[3, 0, 0] = 1e-10  # a tiny first pivot: huge growth, must be flagged
+    E = np.zeros((n, 12, 6))
+    E[:, 6 + np.arange(6), np.arange(6)] = 1.0
+    M = np.concatenate([bt.entry_major(S), bt.entry_major(E.astype(complex))], axis=1)
+    X, growth, _ = bt.solve_unpivoted_sparse_in_place(M, np.any(M != 0, axis=2))
+    ok = growth <= cmg_receptance.GROWTH_LIMIT
+    assert not ok[3] and ok.sum() >= n - 5
+    assert rel(bt.transpose_samples(X)[ok], np.linalg.solve(S, E)[ok]) < 1e-13
+    # the checked entry-major solve re-solves the flagged sample with LAPACK
+    Y = cmg_receptance._solve_entry_major(bt.entry_major(S), bt.entry_major(E.astype(complex)), "test")
+    assert rel(bt.transpose_samples(Y), np.linalg.solve(S, E)) < 1e-13
+    S[7, 5] = S[7, 4]  # two equal rows: exactly singular
+    with pytest.raises(cmg_receptance.FastPathDeclined, match="test|singular"):
+        cmg_receptance._solve_entry_major(bt.entry_major(S), bt.entry_major(E.astype(complex)), "test")
