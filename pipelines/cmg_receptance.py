@@ -38,12 +38,13 @@ the ill-posed DOFs.
 
 from __future__ import annotations
 
+import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 import cmg
 from common.dynamics import dynamic_stiffness_entry_major as dynamic_stiffness
@@ -53,11 +54,12 @@ from coupling import batched as bt
 
 PIVOT_RATIO_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
-BLOCK_SAMPLES = 4096
-"""Angle-frequency samples per batch of interface solves (the working set stays in cache)."""
-CHUNK_FREQUENCIES = 800
-"""Frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results; fixed,
-so that the results do not depend on the number of threads."""
+BLOCK_SAMPLES = 8192
+"""Most angle-frequency samples per block of interface solves (a chunk is cut into blocks of equal size)."""
+CHUNK_FREQUENCIES = 1200
+"""Most frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results."""
+SPLIT_FREQUENCIES = 256
+"""Grids of this many frequencies or more are computed in two chunks at least."""
 GROWTH_LIMIT = 10.0
 """Interface samples whose elimination without row exchanges grew more than this are re-solved with LAPACK."""
 
@@ -279,6 +281,39 @@ THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity"
 the result is the same bit for bit with any number of threads)."""
 
 
+@functools.cache
+def _blas_controller() -> ThreadpoolController:
+    """The BLAS libraries of this process, found once (``threadpool_limits`` scans them on every call)."""
+    return ThreadpoolController()
+
+
+def _chunks(n: int) -> list[slice]:
+    """Frequency chunks: at most `CHUNK_FREQUENCIES` each, and two from `SPLIT_FREQUENCIES` up, so that
+    both threads have work; they depend on ``n`` only (never on the number of threads)."""
+    count = max(-(-n // CHUNK_FREQUENCIES), 2 if n >= SPLIT_FREQUENCIES else 1)
+    size = -(-n // count)
+    return [slice(s0, min(n, s0 + size)) for s0 in range(0, n, size)]
+
+
+WORK_BYTES_PER_FREQUENCY = 2.7e3
+"""Temporaries of one chunk per frequency (the parts, bracket-plate step, angle terms; tracemalloc)."""
+WORK_BYTES_PER_SAMPLE = {6: 5.1e3, 1: 2.0e3}
+"""Interface-solve working set per angle-frequency sample of a block, by right-hand sides (tracemalloc)."""
+
+
+def working_bytes(n_angles: int, n_freq: int, k: int = 6) -> float:
+    """Peak temporaries of `couple` in bytes beyond its three results (``k = 6``: transfers, 1: loads given):
+    each thread holds one chunk's per-frequency arrays and one block's interface work, whatever the grid size.
+    Measured with ``tracemalloc`` on the defaults (79 MB for 12 or 72 angles x 4800 frequencies)."""
+    chunks = _chunks(n_freq)
+    if not chunks:
+        return 0.0
+    fc = chunks[0].stop - chunks[0].start
+    blocks = max(1, -(-fc * n_angles // BLOCK_SAMPLES))
+    samples = n_angles * -(-fc // blocks)
+    return min(THREADS, len(chunks)) * (WORK_BYTES_PER_FREQUENCY * fc + WORK_BYTES_PER_SAMPLE[k] * samples)
+
+
 def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, plate_receptance: NDArray | None,
            forces: NDArray | None = None, rigid: bool = True, threads: int | None = None
            ) -> tuple[NDArray | None, NDArray | None, NDArray | None]:
@@ -294,7 +329,7 @@ def couple(params: cmg.CMGParams, theta: NDArray, frequency_hz: NDArray, spin, p
     frequency blocks of the interface solves and the rigid case run on
     ``threads`` Python threads (default `THREADS`).
     """
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas_controller().limit(limits=1, user_api="blas"):
         return _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid,
                        THREADS if threads is None else threads)
 
@@ -339,8 +374,9 @@ def _flexible_case(side: _CMGSide, omega: NDArray, H: NDArray, c6, c3, out_load,
     L = lam1 * dT  # mount load per scaled joint load [n, 6, 6]
     A = (H @ lam1) * (-(omega**2)[:, None, None] * dT)  # mount acceleration per scaled joint load
     n, T = omega.size, c6.shape[0]
-    step = max(1, BLOCK_SAMPLES // max(T, 1))
-    for s0 in range(0, n, step):  # frequency blocks: every temporary stays in cache
+    blocks = max(1, -(-n * T // BLOCK_SAMPLES))
+    step = -(-n // blocks)
+    for s0 in range(0, n, step):  # frequency blocks of equal size: the working set stays small
         fs = slice(s0, min(n, s0 + step))
         _flexible_block(fs, c6, c3, S_terms, rhs_terms, L, A, out_load[:, fs], out_acc[:, fs], work)
 
@@ -378,7 +414,7 @@ def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid, 
     H = None if plate_receptance is None else np.asarray(plate_receptance, dtype=np.complex128)
     outputs = [np.empty((T, n, 6, k), dtype=np.complex128) if want else None
                for want in (H is not None, H is not None, rigid)]
-    chunks = [slice(s0, min(n, s0 + CHUNK_FREQUENCIES)) for s0 in range(0, n, CHUNK_FREQUENCIES)]
+    chunks = _chunks(n)
     todo = iter(chunks)  # shared by the workers (next() on a list iterator is atomic under the GIL)
 
     def worker():
