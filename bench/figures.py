@@ -14,8 +14,9 @@ writes its five figures with
   figures, like a fresh figure worker: the first figure of a layout builds
   its Axes, the next ones of that layout reuse them),
 
-alternating, ``--repeat`` passes, and prints per figure the least CPU
-seconds (process time) over the passes, the total, and the PNG sizes.
+each figure before and then now (the same machine load for both), in
+``--repeat`` passes, and prints per figure the least CPU seconds (process
+time) over the passes, the total, and the PNG sizes.
 
 ``--all`` adds the older comparison: the recipe before the project style
 (constrained layout, every point of every curve, log axes with minor ticks
@@ -203,14 +204,13 @@ BEFORE = {"plot_versus_angle": before_versus_angle, "plot_transfers": before_tra
 
 
 def before_and_now(jobs, out: Path, repeat: int) -> None:
-    """Per figure: least CPU seconds over ``repeat`` alternating passes of the before and now code, PNG sizes."""
+    """Per figure: least CPU seconds over ``repeat`` passes of the before and the now code, PNG sizes."""
     cpu: dict[tuple[str, str], list[float]] = {}
     size: dict[tuple[str, str], int] = {}
     for _ in range(repeat):
-        for way in ("before", "now"):
-            ps.close_spare_figures()  # every pass as in a fresh figure worker
-            for func, fargs in jobs:
-                draw = BEFORE[func.__name__] if way == "before" else func
+        ps.close_spare_figures()  # every pass as in a fresh figure worker
+        for func, fargs in jobs:  # each figure before and now in turn: both under the same machine load
+            for way, draw in (("before", BEFORE[func.__name__]), ("now", func)):
                 path = out / way / fargs[0].name
                 path.parent.mkdir(exist_ok=True)
                 c0 = time.process_time()
@@ -218,7 +218,7 @@ def before_and_now(jobs, out: Path, repeat: int) -> None:
                 cpu.setdefault((way, path.name), []).append(time.process_time() - c0)
                 size[(way, path.name)] = path.stat().st_size
     ps.close_spare_figures()
-    print(f"\nfive couple figures, CPU seconds in this process (least of {repeat} alternating passes; {load()}):")
+    print(f"\nfive couple figures, CPU seconds in this process (least of {repeat} passes; {load()}):")
     print(f"{'figure':<28s} {'before [s]':>10s} {'now [s]':>8s} {'now/before':>10s} {'PNG before':>11s} {'PNG now':>9s}")
     total = {"before": 0.0, "now": 0.0}
     for _, fargs in jobs:
@@ -240,7 +240,7 @@ def _cpu() -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
-    ap.add_argument("--repeat", type=int, default=3, help="alternating before/now passes (default 3)")
+    ap.add_argument("--repeat", type=int, default=3, help="passes over the five figures (default 3)")
     ap.add_argument("--all", action="store_true", help="also the older recipe, the workers and end to end")
     ap.add_argument("--skip-end-to-end", action="store_true", help="with --all: not the couple command")
     a = ap.parse_args()

@@ -424,7 +424,14 @@ FigureJob = tuple[Callable[..., Path], tuple, dict]
 
 
 def _worker_init() -> None:
-    """Figure workers leave SIGINT/SIGTERM to the parent (which stops them), die with it, and import matplotlib."""
+    """Figure workers leave SIGINT/SIGTERM to the parent (which stops them), die with it, import matplotlib and
+    run without the cyclic garbage collector.
+
+    The five couple figures leave about 1 400 objects of cyclic garbage (no
+    measurable memory), while the collector's passes over the live figures
+    took 20-140 ms of their 1.4 s of CPU (a full pass about 0.1 s).
+    """
+    import gc
     import signal
 
     from .background import _die_with_parent
@@ -432,6 +439,7 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
+    gc.disable()  # inherited by the workers forked from this one
     pyplot()
     mark("figures: matplotlib imported")
 

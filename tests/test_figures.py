@@ -81,6 +81,21 @@ def test_figures_write_in_worker_processes(theta0_transfers, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
 
 
+def _collector_enabled(path):
+    import gc
+
+    return gc.isenabled()
+
+
+def test_figure_workers_run_without_the_garbage_collector():
+    import gc
+
+    w = ps.FigureWriter(workers=2)
+    for k in range(3):
+        w.submit(_collector_enabled, f"x{k}.png")
+    assert w.wait() == [False, False, False] and gc.isenabled()  # this process keeps it
+
+
 def _failing_figure(path):
     raise ValueError(f"cannot draw {path}")
 
