@@ -8,24 +8,28 @@ as the arithmetic itself. Used by the fast CMG-on-base coupling
 (`pipelines.cmg_receptance`); the generic engine (`coupling.Assembly`) keeps
 the stacked layout.
 
-- `solve`: Gaussian elimination with partial pivoting (the LAPACK ``zgesv``
-  algorithm, pivots chosen by ``|Re| + |Im|`` as ``izamax`` does), any number
-  of right-hand sides eliminated together with the matrix, structural zeros
-  skipped, and the ratio of the largest to the smallest pivot magnitude (a
-  cheap condition estimate: ``kappa >= |u_11| / |u_mm|``) for each sample.
-- `solve_unpivoted`: the same without row exchanges (2-3x faster on dense
-  stacks), with the growth factor that tells which samples to re-solve.
+- `solve_unpivoted_in_place`: Gaussian elimination without row exchanges of
+  the augmented stack ``[A | B]`` in place (any number of right-hand sides,
+  one NumPy call per rank-one update, scratch arrays reusable from call to
+  call through `workspace_array`), with the growth factor that tells which
+  samples to re-solve with a pivoting solver and the ratio of the largest to
+  the smallest pivot magnitude (a cheap condition estimate:
+  ``kappa >= |u_11| / |u_mm|``) for each sample; `solve_unpivoted` the same
+  on a copy. Passive flexibilities and dynamic stiffnesses rarely need row
+  exchanges once equilibrated.
+- `solve_unpivoted_sparse_in_place`: the same following a structural pattern
+  (entries zero in every sample are skipped, with their fill-in), so a
+  sparse 12 x 12 dynamic stiffness costs little more than its nonzeros.
 - `equilibration`: the symmetric scaling ``D A D`` of `coupling._linalg`.
 - `transpose_samples` / `entry_major` convert from and to the stacked layout
   ``[*samples, m, n]`` (where NumPy's own stacked ``matmul`` is fast).
 
 On the 6 x 6 interface stack of the default couple run (57 600 samples, 6
-right-hand sides, one BLAS thread, load 6 on the 2-core Xeon)
-`solve_unpivoted` takes 0.135 s of CPU, 0.139 s with the re-solves (1.5 %
-of the samples have a growth factor above 10 and are re-solved with
-LAPACK), against 0.18 s for ``np.linalg.solve`` (one LAPACK call per
-sample; 0.35 s in an earlier run at load 4-5); the results agree with
-LAPACK's to 6.7e-13 per sample.
+right-hand sides, one BLAS thread, 2-core Xeon at load 1.7) the in-place
+elimination and back substitution take about 2 us of CPU per sample
+(0.12 s), against 3.6 us for ``np.linalg.solve`` (one LAPACK call per
+sample); 1.4 % of the samples have a growth factor above 10 and are
+re-solved with LAPACK. The results agree with LAPACK's to 1e-13 per sample.
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ Y_B that of the bracket at c1 and its rigid point c2 (frame 0)::
     b = Y_I[g, fw]               gimbal response per unit flywheel load (Y_I[g, fw] f for given loads f)
     flexible: lambda1 = (Y_B[c2, c2] + H)^-1 Y_B[c2, c1]     mount load per unit load on the bracket at c1
               Q = Y_B[c1, c1] - Y_B[c1, c2] lambda1,  Y_mc1 = H lambda1
-    rigid:    lambda1 = Y_B[c2, c2]^-1 Y_B[c2, c1],  Q = 0 (the grounded bracket does not move)
+    rigid:    lambda1 = Y_B[c2, c2]^-1 Y_B[c2, c1] = T^-T,  Q = 0 (the grounded bracket does not move;
+              u_c2 = T u_c1, so its load reaches the base statically, whatever its mass)
 
 and per gimbal angle, with R = blockdiag(R_y, R_y) (x_0 = R x_g)::
 
@@ -28,12 +29,25 @@ side. On the rigid base S = P does not depend on the angle (one solve per
 sample) and the mount load lambda1 R P^-1 b is three such terms.
 
 Every solve is equilibrated, ``D A D`` (for S one D per sample that scales x
-and z alike, so that it commutes with R and folds into lambda1, Y_mc1 and b).
-Each solve returns its pivot ratio, a cheap lower estimate of the condition
-number; where one exceeds `PIVOT_RATIO_LIMIT` (four orders of magnitude below
-the engine's limits) `FastPathDeclined` is raised and `cmg_plate` couples
+and z alike, so that it commutes with R and folds into lambda1, Y_mc1 and b),
+and eliminated without row exchanges (`coupling.batched`; structural zeros
+skipped, a diagonal matrix divided out). The samples whose growth factor
+exceeds `GROWTH_LIMIT` are re-solved with LAPACK (1.4 % of the interface
+samples of the default run). Each solve returns its pivot ratio, a cheap
+lower estimate of the condition number; where one exceeds
+`PIVOT_RATIO_LIMIT` (four orders of magnitude below the engine's limits), or
+a sample is singular, `FastPathDeclined` is raised and `cmg_plate` couples
 with the engine instead, which checks the exact condition number and names
 the ill-posed DOFs.
+
+Work layout: the frequencies are cut into chunks (`_chunks`: they depend on
+the grid only), each computed whole, from the parts to its slice of the
+results, by one of `THREADS` Python threads (NumPy releases the GIL inside
+each pass; one BLAS thread), so the results are the same bit for bit with
+any number of threads. Inside a chunk the angle-frequency samples of the
+interface go in blocks of at most `BLOCK_SAMPLES`: ``[S | rhs]`` is combined
+straight into a scratch array that the thread reuses, solved in place and
+multiplied into the outputs. Temporaries stay bounded (`working_bytes`).
 """
 
 from __future__ import annotations
@@ -81,29 +95,39 @@ def _solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
 def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
     """``A^-1 B`` for entry-major ``A [m, m, n]``, ``B [m, k, n]``, equilibrated (``D A D``), checked.
 
-    A diagonal ``A`` (zero off the diagonal in every sample, e.g. a lumped mass or uncoupled joint
-    springs) is divided out directly, with the same operations as the general path (same bits): its
+    One magnitude pass gives the scaling and the structural pattern (entries
+    zero in every sample are neither scaled nor eliminated). A diagonal ``A``
+    (e.g. a lumped mass or uncoupled joint springs) is divided out directly,
+    with the same operations as the general path (same bits): its
     equilibrated pivot ratio is 1 (``inf`` where a pivot is 0)."""
-    m = A.shape[0]
-    if not np.any(A[~np.eye(m, dtype=bool)]):
-        diag = A[np.arange(m), np.arange(m)]  # [m, n]
-        s = bt._magnitude(diag)
+    m, k = A.shape[0], B.shape[1]
+    a = bt._magnitude(A)
+    nz_a = a.max(axis=-1) > 0
+    s = np.maximum(a.max(axis=1), a.max(axis=0))  # [m, n]
+    if not np.any(nz_a & ~np.eye(m, dtype=bool)):
         _check(np.where(np.all(s > 0, axis=0), 1.0, np.inf), what)
         s[s <= 0] = 1.0
         d = 1.0 / np.sqrt(s)
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv_pivot = np.divide(1.0, diag * (d * d))
+            inv_pivot = np.divide(1.0, A[np.arange(m), np.arange(m)] * (d * d))
         return ((B * d[:, None]) * inv_pivot[:, None]) * d[:, None]
-    d = bt.equilibration(A)
-    k = B.shape[1]
-    dd = d[:, None] * d[None, :]
-    M = np.empty((m, m + k) + A.shape[2:], dtype=np.complex128)
-    np.multiply(A, dd, out=M[:, :m])
-    np.multiply(B, d[:, None], out=M[:, m:])
-    pattern = np.any(M.reshape(m, m + k, -1) != 0, axis=2)  # union over the samples
+    s[s <= 0] = 1.0
+    d = 1.0 / np.sqrt(s)
+    nz_b = np.any(B != 0, axis=-1)
+    M = np.zeros((m, m + k) + A.shape[2:], dtype=np.complex128)
+    if nz_a.all() and nz_b.all():
+        np.multiply(A, d[:, None] * d[None, :], out=M[:, :m])
+        np.multiply(B, d[:, None], out=M[:, m:])
+    else:
+        for i, j in zip(*np.nonzero(nz_a)):
+            np.multiply(A[i, j], d[i] * d[j], out=M[i, j])
+        for i, j in zip(*np.nonzero(nz_b)):
+            np.multiply(B[i, j], d[i], out=M[i, m + j])
+    pattern = np.concatenate([nz_a, nz_b], axis=1)
 
     def originals(idx):
-        return (np.moveaxis(A[:, :, idx] * dd[:, :, idx], -1, 0), np.moveaxis(B[:, :, idx] * d[:, None, idx], -1, 0))
+        dd = d[:, None, idx] * d[None, :, idx]
+        return (np.moveaxis(A[:, :, idx] * dd, -1, 0), np.moveaxis(B[:, :, idx] * d[:, None, idx], -1, 0))
 
     X, estimate = _solve_in_place(M, originals, pattern=None if pattern.all() else pattern)
     _check(estimate, what)
@@ -245,10 +269,10 @@ class _CMGSide:
         labels = part.dof_labels
         fw = np.array([labels.index(f"flywheel+{d}") for d in cmg.DIRECTIONS])
         g = np.array([labels.index(f"gimbal+{d}") for d in cmg.DIRECTIONS])
-        Z = dynamic_stiffness(omega, part.M, part.K, part.C, part.G)  # entry-major [12, 12, n]
-        E = np.zeros((Z.shape[0], 6, n), dtype=np.complex128)
+        Zt = dynamic_stiffness(omega, *(np.swapaxes(a, -1, -2) for a in (part.M, part.K, part.C, part.G)))  # Z^T
+        E = np.zeros((Zt.shape[0], 6, n), dtype=np.complex128)
         E[g, np.arange(6)] = 1.0
-        X = _solve_entry_major(Z.swapaxes(0, 1), E, "substructure I")  # [12, 6, n]: X[a, i] = Y_I[g_i, a]
+        X = _solve_entry_major(Zt, E, "substructure I")  # [12, 6, n]: X[a, i] = Y_I[g_i, a]
         joint = cmg.gimbal_connection_part(params)
         eye = np.broadcast_to(np.eye(6, dtype=np.complex128)[:, :, None], (6, 6, n))
         Gamma = _solve_entry_major(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint")
