@@ -70,7 +70,7 @@ PIVOT_RATIO_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
 BLOCK_SAMPLES = 8192
 """Most angle-frequency samples per block of interface solves (a chunk is cut into blocks of equal size)."""
-CHUNK_FREQUENCIES = 1200
+CHUNK_FREQUENCIES = 2400
 """Most frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results."""
 SPLIT_FREQUENCIES = 256
 """Grids of this many frequencies or more are computed in two chunks at least."""
@@ -319,7 +319,7 @@ def _chunks(n: int) -> list[slice]:
     return [slice(s0, min(n, s0 + size)) for s0 in range(0, n, size)]
 
 
-WORK_BYTES_PER_FREQUENCY = 2.7e3
+WORK_BYTES_PER_FREQUENCY = 6.0e3
 """Temporaries of one chunk per frequency (the parts, bracket-plate step, angle terms; tracemalloc)."""
 WORK_BYTES_PER_SAMPLE = {6: 5.1e3, 1: 2.0e3}
 """Interface-solve working set per angle-frequency sample of a block, by right-hand sides (tracemalloc)."""
@@ -328,7 +328,7 @@ WORK_BYTES_PER_SAMPLE = {6: 5.1e3, 1: 2.0e3}
 def working_bytes(n_angles: int, n_freq: int, k: int = 6) -> float:
     """Peak temporaries of `couple` in bytes beyond its three results (``k = 6``: transfers, 1: loads given):
     each thread holds one chunk's per-frequency arrays and one block's interface work, whatever the grid size.
-    Measured with ``tracemalloc`` on the defaults (79 MB for 12 or 72 angles x 4800 frequencies)."""
+    Measured with ``tracemalloc`` on the defaults (106 and 115 MB for 12 and 72 angles x 4800 frequencies)."""
     chunks = _chunks(n_freq)
     if not chunks:
         return 0.0

@@ -10,7 +10,7 @@ couple steps (``bench/memory.py`` checks the total against the measured peak):
 - transfers: the three kept results [T, F, 6, 6] complex (1728 B per angle
   and frequency) plus the closed form's temporaries, bounded whatever the
   grid (`pipelines.cmg_receptance.working_bytes`: each of its threads holds one
-  chunk of frequencies and one block of interface solves, about 80 MB on the
+  chunk of frequencies and one block of interface solves, about 110 MB on the
   defaults and at 72 angles). The engine, where the closed form declines,
   needs 1740 B per angle and frequency and 10.4 kB per frequency of one
   block: ``blocked_transfers`` cuts the grid into frequency blocks so that
