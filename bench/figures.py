@@ -16,7 +16,9 @@ writes its five figures with
 
 each figure before and then now (the same machine load for both), in
 ``--repeat`` passes, and prints per figure the least CPU seconds (process
-time) over the passes, the total, and the PNG sizes.
+time) over the passes, the total, and the PNG sizes. The figures are timed
+with the garbage collector off, as in the figure workers (``--collector``:
+on, as in a plain process).
 
 ``--all`` adds the older comparison: the recipe before the project style
 (constrained layout, every point of every curve, log axes with minor ticks
@@ -29,6 +31,7 @@ and without ``--no-plots``. Prints the machine and its load.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import resource
 import subprocess
@@ -203,8 +206,14 @@ BEFORE = {"plot_versus_angle": before_versus_angle, "plot_transfers": before_tra
           "plot_speed_sweep": before_sweep}
 
 
-def before_and_now(jobs, out: Path, repeat: int) -> None:
-    """Per figure: least CPU seconds over ``repeat`` passes of the before and the now code, PNG sizes."""
+def before_and_now(jobs, out: Path, repeat: int, collector: bool) -> None:
+    """Per figure: least CPU seconds over ``repeat`` passes of the before and the now code, PNG sizes.
+
+    Without ``collector`` each figure is timed with the cyclic garbage
+    collector off (as in the figure workers) and garbage is collected between
+    figures, untimed: a full collection (about 0.1 s) otherwise falls on
+    whichever figure happens to cross its threshold, the same one every pass.
+    """
     cpu: dict[tuple[str, str], list[float]] = {}
     size: dict[tuple[str, str], int] = {}
     for _ in range(repeat):
@@ -213,12 +222,17 @@ def before_and_now(jobs, out: Path, repeat: int) -> None:
             for way, draw in (("before", BEFORE[func.__name__]), ("now", func)):
                 path = out / way / fargs[0].name
                 path.parent.mkdir(exist_ok=True)
+                if not collector:
+                    gc.collect()
+                    gc.disable()
                 c0 = time.process_time()
                 draw(path, *fargs[1:])
                 cpu.setdefault((way, path.name), []).append(time.process_time() - c0)
+                gc.enable()
                 size[(way, path.name)] = path.stat().st_size
     ps.close_spare_figures()
-    print(f"\nfive couple figures, CPU seconds in this process (least of {repeat} passes; {load()}):")
+    print(f"\nfive couple figures, CPU seconds in this process (least of {repeat} passes, garbage collector "
+          f"{'on' if collector else 'off as in the figure workers'}; {load()}):")
     print(f"{'figure':<28s} {'before [s]':>10s} {'now [s]':>8s} {'now/before':>10s} {'PNG before':>11s} {'PNG now':>9s}")
     total = {"before": 0.0, "now": 0.0}
     for _, fargs in jobs:
@@ -241,6 +255,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
     ap.add_argument("--repeat", type=int, default=3, help="passes over the five figures (default 3)")
+    ap.add_argument("--collector", action="store_true", help="time the figures with the garbage collector on")
     ap.add_argument("--all", action="store_true", help="also the older recipe, the workers and end to end")
     ap.add_argument("--skip-end-to-end", action="store_true", help="with --all: not the couple command")
     a = ap.parse_args()
@@ -257,7 +272,7 @@ def main() -> int:
         out = Path(tmp)
         jobs = couple.figure_jobs(res, out, 0)
         ps.pyplot()  # matplotlib imported outside the timings (the figure workers import it before their jobs)
-        before_and_now(jobs, out, max(1, a.repeat))
+        before_and_now(jobs, out, max(1, a.repeat), a.collector)
         if not a.all:
             print(f"load average after: {os.getloadavg()[0]:.2f}")
             return 0
