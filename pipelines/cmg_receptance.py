@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -314,6 +315,8 @@ def _blas_controller() -> ThreadpoolController:
 def _chunks(n: int) -> list[slice]:
     """Frequency chunks: at most `CHUNK_FREQUENCIES` each, and two from `SPLIT_FREQUENCIES` up, so that
     both threads have work; they depend on ``n`` only (never on the number of threads)."""
+    if n == 0:
+        return []
     count = max(-(-n // CHUNK_FREQUENCIES), 2 if n >= SPLIT_FREQUENCIES else 1)
     size = -(-n // count)
     return [slice(s0, min(n, s0 + size)) for s0 in range(0, n, size)]
@@ -438,13 +441,20 @@ def _couple(params, theta, frequency_hz, spin, plate_receptance, forces, rigid, 
     H = None if plate_receptance is None else np.asarray(plate_receptance, dtype=np.complex128)
     outputs = [np.empty((T, n, 6, k), dtype=np.complex128) if want else None
                for want in (H is not None, H is not None, rigid)]
-    chunks = _chunks(n)
+    chunks = _chunks(n) if T else []  # no angle: nothing to compute
     todo = iter(chunks)  # shared by the workers (next() on a list iterator is atomic under the GIL)
+    failed = threading.Event()  # one worker failed (e.g. FastPathDeclined): the others stop
 
     def worker():
         work: dict = {}
-        for ch in todo:
-            _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch, work)
+        try:
+            for ch in todo:
+                if failed.is_set():
+                    return
+                _chunk(params, spin, forces, omega, H, c6, c3, rigid, outputs, ch, work)
+        except BaseException:
+            failed.set()
+            raise
 
     threads = min(threads, len(chunks))
     if threads > 1:

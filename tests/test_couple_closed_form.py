@@ -159,7 +159,7 @@ def test_other_part_topologies_go_to_the_engine(plate, monkeypatch):
                           transfers(p, np.array([0.0]), f, H, method="engine").flexible_load)
 
 
-def test_chunks_and_threads_match_the_engine_and_each_other_bit_for_bit(plate):
+def test_chunks_and_threads_match_the_engine_and_each_other_bit_for_bit(plate, monkeypatch):
     """Several frequency chunks (stitched into the outputs) on two threads: the engine's result, and the
     one-thread result exactly (fixed chunks: the thread count only changes who computes which)."""
     p = cmg.CMGParams.default()
@@ -173,6 +173,9 @@ def test_chunks_and_threads_match_the_engine_and_each_other_bit_for_bit(plate):
     errs = [rel(c, getattr(engine, k)) for c, k in zip(two, ("flexible_load", "flexible_accel", "rigid_load"))]
     print("chunked closed form vs engine:", [f"{e:.1e}" for e in errs])
     assert max(errs) < 1e-10
+    monkeypatch.setattr(cmg_receptance, "PIVOT_RATIO_LIMIT", 1.0)  # a declining chunk stops both threads
+    with pytest.raises(cmg_receptance.FastPathDeclined):
+        cmg_receptance.couple(p, theta, f, p.spin_rad_s, H, threads=2)
 
 
 def test_sparse_unpivoted_solve_equals_lapack_and_flags_what_needs_row_exchanges():
