@@ -43,7 +43,7 @@ ZERO_REL = 1e-9
 """Curves below this fraction of the largest magnitude in a figure are drawn as zero by symmetry."""
 ZERO_TEXT = "zero by symmetry\n(< 1e-9 of the largest in this figure)"
 DPI = 110
-PNG_COMPRESSION = 3  # zlib level of `png_bytes`: as fast as 1 on unfiltered rows, files 5 % smaller; 6 is 1.5x the CPU
+PNG_COMPRESSION = 3  # zlib level of `png_bytes`: as fast as 1 on these rows, files 5 % smaller; 4-6 cost 1.5-2x
 X_TICKS = 6
 LABEL_GAP = (0.27, 0.5)
 """Distance (inches) of the x label below and the y label left of a panel (outside the tick labels)."""
@@ -389,7 +389,7 @@ def png_bytes(rgba: np.ndarray, dpi: float, software: str = "") -> bytes:
         chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2 if opaque else 6, 0, 0, 0)),
         chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
         chunk(b"tEXt", b"Software\0" + software.encode("latin-1", "replace")) if software else b"",
-        chunk(b"IDAT", zlib.compress(rows.tobytes(), PNG_COMPRESSION)),
+        chunk(b"IDAT", zlib.compress(rows, PNG_COMPRESSION)),
         chunk(b"IEND", b""),
     ])
 
