@@ -35,12 +35,13 @@ def atomic_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
-def atomic_h5(path: str | Path, fill: Callable) -> Path:
+def atomic_h5(path: str | Path, fill: Callable, image_hook: Callable[[bytes], None] | None = None) -> Path:
     """Create the HDF5 file ``path`` by ``fill(h5py.File)``, atomically.
 
     The file is built in memory (HDF5 core driver) and its image written with plain file I/O: a full
     disk or a file-size limit then gives a clean ``OSError`` (ENOSPC/EFBIG) instead of failing inside
-    the HDF5 library, which can crash the process (SIGSEGV) on a failed write.
+    the HDF5 library, which can crash the process (SIGSEGV) on a failed write. ``image_hook(image)``
+    is called with the file's bytes before they are written (e.g. to hash them meanwhile).
     """
     import h5py
 
@@ -49,6 +50,8 @@ def atomic_h5(path: str | Path, fill: Callable) -> Path:
             fill(f)
             f.flush()
             image = f.id.get_file_image()
+        if image_hook is not None:
+            image_hook(image)
         with open(tmp, "wb") as out:
             out.write(image)
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import errno
 import fcntl
 import functools
+import hashlib
 import json
 import os
 import shutil
@@ -180,6 +181,7 @@ class OutputSet:
         self._created: list[Path] = []
         self._digests: dict[str, tuple[tuple[int, int], Future]] = {}
         self._hasher: ThreadPoolExecutor | None = None
+        self._images: dict[str, Future] = {}  # hashes of file bytes started before the file was complete
         self.published = False
 
     # -- location and lock ---------------------------------------------------
@@ -286,15 +288,29 @@ class OutputSet:
     def final(self, filename: str) -> Path:
         return self.folder / filename
 
+    def _hash_thread(self) -> ThreadPoolExecutor:
+        if self._hasher is None:
+            self._hasher = ThreadPoolExecutor(1, thread_name_prefix="sha256")
+        return self._hasher
+
+    def image_hasher(self, filename: str) -> Callable[[bytes], None]:
+        """A hook that starts the SHA-256 of ``filename``'s bytes in a thread while the writer still holds
+        them (e.g. `common.files.atomic_h5`'s ``image_hook``: hashed while they go to disk, not read back);
+        `digest_in_background` then uses it."""
+        def start(image: bytes) -> None:
+            self._images[filename] = self._hash_thread().submit(lambda: hashlib.sha256(image).hexdigest())
+
+        return start
+
     def digest_in_background(self, filename: str) -> None:
         """Start the SHA-256 of a finished file of the set in a thread (hashlib releases the GIL while it
         hashes), so that it overlaps the rest of the run instead of delaying `publish`; `publish` hashes the
-        file again if its size or modification time changed since."""
+        file again if its size or modification time changed since. A hash of its bytes started by
+        `image_hasher` is used instead of reading the file back."""
         p = self.staging / filename
         st = p.stat()
-        if self._hasher is None:
-            self._hasher = ThreadPoolExecutor(1, thread_name_prefix="sha256")
-        self._digests[filename] = ((st.st_size, st.st_mtime_ns), self._hasher.submit(file_sha256, p))
+        future = self._images.pop(filename, None) or self._hash_thread().submit(file_sha256, p)
+        self._digests[filename] = ((st.st_size, st.st_mtime_ns), future)
 
     def _sha256(self, name: str, p: Path) -> str:
         st = p.stat()
@@ -308,6 +324,7 @@ class OutputSet:
             self._hasher.shutdown(wait=True, cancel_futures=True)
             self._hasher = None
         self._digests.clear()
+        self._images.clear()
 
     def publish(self) -> list[Path]:
         """Manifest into the staging folder (commit point), then move everything in place."""

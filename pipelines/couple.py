@@ -443,7 +443,8 @@ def write_outputs(args: argparse.Namespace, res: CoupleResults, tables: dict, os
         feed(res)
     if bar is not None:
         bar.set_postfix_str("results.h5")
-    written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION))]
+    hasher = oset.image_hasher("results.h5") if isinstance(oset, OutputSet) else None
+    written = [write_results(out / "results.h5", res, getattr(args, "compress", DEFAULT_COMPRESSION), hasher)]
     mark("couple: results.h5 written")
     if isinstance(oset, OutputSet):
         oset.digest_in_background("results.h5")  # overlaps the figures still rendering

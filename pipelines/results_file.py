@@ -88,9 +88,10 @@ class CoupleResults:
     attrs: dict[str, str]
 
 
-def write_results(path: str | Path, res: CoupleResults, compression: str = DEFAULT_COMPRESSION) -> Path:
+def write_results(path: str | Path, res: CoupleResults, compression: str = DEFAULT_COMPRESSION,
+                  image_hook=None) -> Path:
     """Atomic write of the results file (layout ``VARS``/``COORDS``, docs/files.md); ``compression`` a key of
-    `COMPRESSIONS`."""
+    `COMPRESSIONS`; ``image_hook`` as in `common.files.atomic_h5`."""
     if compression not in COMPRESSIONS:
         raise ValueError(f"compression: expected one of {', '.join(COMPRESSIONS)}, got {compression!r}")
     unknown = sorted(set(res.datasets) - set(VARS) - {SPEED_KEY})
@@ -119,7 +120,7 @@ def write_results(path: str | Path, res: CoupleResults, compression: str = DEFAU
             if name != SPEED_KEY:
                 w.var(VARS[name], arr)
 
-    return atomic_h5(path, fill)
+    return atomic_h5(path, fill, image_hook)
 
 
 def read_results(path: str | Path) -> CoupleResults:
