@@ -236,15 +236,15 @@ def _fresh(code: list[str], repeat: int = 2) -> tuple[float, float]:
 
 
 def compare_datasets(args, res) -> None:
-    """Every results.h5 dataset of the closed form against the previous path (the engine, forced by declining
-    the closed form as an ill-conditioned case would)."""
+    """Every results.h5 dataset of the closed form against the engine (forced by declining the closed form
+    as an ill-conditioned case would)."""
     from unittest import mock
 
     from pipelines import cmg_receptance, couple
 
     with mock.patch.object(cmg_receptance, "couple", side_effect=cmg_receptance.FastPathDeclined("bench")):
         old, _, _ = couple.run(args)
-    print("results.h5 datasets, closed form vs previous path (max |new - old| / max |old|):")
+    print("results.h5 datasets, closed form vs the engine (max |closed form - engine| / max |engine|):")
     for name, a in res.datasets.items():
         b = old.datasets[name]
         top = np.nanmax(np.abs(b))
