@@ -8,15 +8,17 @@ Per-size coefficients (bytes) were measured with ``tracemalloc`` on the
 couple steps (``bench/memory.py`` checks the total against the measured peak):
 
 - transfers: the three kept results [T, F, 6, 6] complex (1728 B per angle
-  and frequency) plus the closed form's temporaries, bounded whatever the
-  grid (`pipelines.cmg_receptance.working_bytes`: each of its threads holds one
-  chunk of frequencies and one block of interface solves, about 110 MB on the
-  defaults and at 72 angles). The engine, where the closed form declines,
-  needs 1740 B per angle and frequency and 10.4 kB per frequency of one
-  block: ``blocked_transfers`` cuts the grid into frequency blocks so that
-  these stay under ``BLOCK_BYTES``;
-- speed sweep: 288 B per angle and speed kept plus the closed form's
-  temporaries for one right-hand side (``working_bytes(T, S, 1)``);
+  and frequency) plus the larger of the two paths' temporaries: the closed
+  form's are bounded whatever the grid (`pipelines.cmg_receptance.working_bytes`:
+  each of its threads holds one chunk of frequencies and one block of
+  interface solves, about 110 MB on the defaults and at 72 angles); the
+  engine's, where the closed form declines, are 2310 B per angle and
+  frequency and 10.5 kB per frequency of one block, and ``blocked_transfers``
+  cuts the grid into frequency blocks so that these stay under
+  ``BLOCK_BYTES``;
+- speed sweep: 288 B per angle and speed kept plus the larger of the closed
+  form's temporaries for one right-hand side (``working_bytes(T, S, 1)``) and
+  970 B per angle and speed and 8.8 kB per speed (the engine);
 - coupled modes: 320 kB per angle;
 - reading the plate file: three times its size (bytes, HDF5 image, arrays).
 """
@@ -28,8 +30,8 @@ import numpy as np
 from common.resources import Estimate
 
 KEPT_TF = 3 * 36 * 16  # flexible load, accel, rigid load [T, F, 6, 6] complex
-TEMP_TF, TEMP_F = 1740.0, 10.4e3
-KEPT_TS = 3 * 6 * 16
+TEMP_TF, TEMP_F = 2310.0, 10.5e3  # the engine's temporaries (tracemalloc, 12 and 24 angles x 1000 frequencies)
+KEPT_TS, TEMP_TS, TEMP_S = 3 * 6 * 16, 970.0, 8.8e3
 MODES_T = 320e3
 BLOCK_BYTES = 256 * 2**20  # temporaries of one frequency block of the engine
 SECONDS_TF = 7e-6  # transfers, per angle and frequency (closed form on two threads, wall at load 2 on the 2-core Xeon)
@@ -47,13 +49,16 @@ def couple_run(n_angles: int, n_freq: int, n_speeds: int, plate_bytes: int) -> E
     from .cmg_receptance import working_bytes  # here: validate imports this module without the FBS path
 
     T, F, S = n_angles, n_freq, n_speeds
+    Fb = min(F, block_size(T))
     read = 3.0 * plate_bytes
     kept_tf = KEPT_TF * T * F
     kept_ts = KEPT_TS * T * S
     est = Estimate()
     est.add("read plate file", read, 0.0)
-    est.add("transfer functions", read + kept_tf + working_bytes(T, F), SECONDS_TF * T * F)
-    est.add("speed sweep", read + kept_tf + kept_ts + working_bytes(T, S, 1), SECONDS_TS * T * S)
+    temp_tf = max(working_bytes(T, F), TEMP_TF * T * Fb + TEMP_F * Fb)  # closed form, or the engine in blocks
+    temp_ts = max(working_bytes(T, S, 1), TEMP_TS * T * S + TEMP_S * S)
+    est.add("transfer functions", read + kept_tf + temp_tf, SECONDS_TF * T * F)
+    est.add("speed sweep", read + kept_tf + kept_ts + temp_ts, SECONDS_TS * T * S)
     est.add("coupled modes", read + kept_tf + kept_ts + MODES_T * T, SECONDS_T * T)
     est.add("write results", read + 2.0 * (kept_tf + kept_ts), 2e-9 * (kept_tf + kept_ts))
     est.output_bytes = int(kept_tf + kept_ts + 1e6)  # results.h5 (uncompressed) + CSVs and figures
