@@ -103,7 +103,7 @@ def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex1
     equilibrated pivot ratio is 1 (``inf`` where a pivot is 0)."""
     m, k = A.shape[0], B.shape[1]
     a = bt._magnitude(A)
-    nz_a = a.max(axis=-1) > 0
+    nz_a = a.max(axis=-1) != 0  # (NaN counts as nonzero)
     s = np.maximum(a.max(axis=1), a.max(axis=0))  # [m, n]
     if not np.any(nz_a & ~np.eye(m, dtype=bool)):
         _check(np.where(np.all(s > 0, axis=0), 1.0, np.inf), what)
@@ -160,16 +160,6 @@ def _combine_entry_major(coef: NDArray[np.float64], terms: NDArray[np.complex128
     a, b, K, n = terms.shape
     real = terms.view(np.float64).reshape(a * b, K, 2 * n)
     return np.matmul(coef, real).view(np.complex128).reshape(a, b, coef.shape[0], n)
-
-
-def _interface_solve(S: NDArray, rhs: NDArray) -> tuple[NDArray, NDArray]:
-    """``S^-1 rhs`` entry-major ``[6, k, T, n]`` and a condition estimate ``[T, n]`` of equilibrated ``S``
-    (`_solve_in_place` on the augmented copy ``[S | rhs]``)."""
-    m, k, samples = S.shape[0], rhs.shape[1], S.shape[2:]
-    M = np.concatenate([S, rhs], axis=1).reshape(m, m + k, -1)
-    originals = lambda idx: tuple(np.moveaxis(a.reshape(a.shape[:2] + (-1,))[:, :, idx], -1, 0) for a in (S, rhs))
-    X, estimate = _solve_in_place(M, originals)
-    return X.reshape((m, k) + samples), estimate.reshape(samples)
 
 
 def _solve_in_place(M: NDArray, originals, work: dict | None = None, pattern: NDArray | None = None

@@ -23,7 +23,7 @@ def plate(coarse_plate_file):
     return read_plate(coarse_plate_file)
 
 
-def test_unpivoted_solve_flags_and_the_interface_solve_redoes_samples_that_need_row_exchanges():
+def test_unpivoted_solve_flags_and_the_checked_solve_redoes_samples_that_need_row_exchanges():
     rng = np.random.default_rng(5)
     n = 300
     A = rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6)) + 4 * np.eye(6)
@@ -35,8 +35,8 @@ def test_unpivoted_solve_flags_and_the_interface_solve_redoes_samples_that_need_
     ok = growth <= cmg_receptance.GROWTH_LIMIT
     assert not ok[5] and not ok[6] and ok.sum() >= n - 10
     assert rel(bt.transpose_samples(X)[ok], ref[ok]) < 1e-13
-    y, estimate = cmg_receptance._interface_solve(bt.entry_major(A)[:, :, None], bt.entry_major(B)[:, :, None])
-    assert rel(bt.transpose_samples(y)[0], ref) < 1e-13 and np.all(np.isfinite(estimate))
+    y = cmg_receptance._solve_entry_major(bt.entry_major(A), bt.entry_major(B), "test")  # LAPACK where flagged
+    assert rel(bt.transpose_samples(y), ref) < 1e-13
 
 
 def test_entry_major_dynamic_stiffness_equals_the_stacked_formula():
