@@ -10,8 +10,8 @@ the stacked layout.
 
 - `solve_unpivoted_in_place`: Gaussian elimination without row exchanges of
   the augmented stack ``[A | B]`` in place (any number of right-hand sides,
-  one NumPy call per rank-one update, scratch arrays reusable from call to
-  call through `workspace_array`), with the growth factor that tells which
+  one NumPy call per row of each rank-one update, scratch arrays reusable
+  from call to call through `workspace_array`), with the growth factor that tells which
   samples to re-solve with a pivoting solver and the ratio of the largest to
   the smallest pivot magnitude (a cheap condition estimate:
   ``kappa >= |u_11| / |u_mm|``) for each sample; `solve_unpivoted` the same
@@ -77,22 +77,16 @@ def _augmented(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], tuple[in
 
 def _back_substitute(M: NDArray, inv_pivot: NDArray, nz: NDArray | None = None, work: dict | None = None) -> NDArray:
     """Solve the eliminated ``[U | C]`` in place: ``X = U^-1 C`` (``[m, k, N]``, a view of ``M``); ``nz`` skips
-    the structural zeros of U (else each row is one product with the rows below and one sum)."""
+    the structural zeros of U. One product and one subtraction per entry of U, through a small scratch row
+    (it stays in cache)."""
     m = M.shape[0]
     X = M[:, m:]
     row = workspace_array(work, "row", X.shape[1:])
-    buf = workspace_array(work, "products", (m - 1,) + X.shape[1:]) if nz is None else None
     for i in range(m - 1, -1, -1):
-        if nz is None:
-            r = m - 1 - i
-            if r:
-                t = np.multiply(M[i, i + 1:m, None], X[i + 1:], out=buf[:r])
-                X[i] -= t[0] if r == 1 else np.add.reduce(t, axis=0, out=row)
-        else:
-            for c in range(i + 1, m):
-                if nz[i, c]:
-                    np.multiply(M[i, c], X[c], out=row)
-                    X[i] -= row
+        for c in range(i + 1, m):
+            if nz is None or nz[i, c]:
+                np.multiply(M[i, c], X[c], out=row)
+                X[i] -= row
         X[i] *= inv_pivot[i]
     return X
 
@@ -151,8 +145,9 @@ def solve_unpivoted_in_place(M: NDArray, work: dict | None = None
     growth; the error is bounded by the growth times that of a
     backward-stable solve: re-solve the samples where it is large) and the
     pivot ratio ``max |u_jj| / min |u_jj|`` as in `solve`.
-    Dense: no sparsity bookkeeping; one NumPy call per rank-one update.
-    ``work``: a dict of scratch buffers reused from call to call (`workspace_array`).
+    Dense: no sparsity bookkeeping; one NumPy product and subtraction per row
+    of each rank-one update. ``work``: a dict of scratch buffers reused from
+    call to call (`workspace_array`).
     """
     m, n = M.shape[0], M.shape[2]
     k = M.shape[1] - m
@@ -160,19 +155,18 @@ def solve_unpivoted_in_place(M: NDArray, work: dict | None = None
     u_max = np.zeros(2 * n)
     inv_pivot = workspace_array(work, "inv_pivot", (m, n))
     pivot_mag = workspace_array(work, "pivot_mag", (m, n), np.float64)
-    lbuf = workspace_array(work, "multipliers", (m - 1, n))
-    tbuf = workspace_array(work, "update", ((m - 1) * (m + k - 1) * n,))
+    l = workspace_array(work, "multiplier", (n,))
+    t = workspace_array(work, "update", (m + k - 1, n))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for j in range(m):  # row j of U is final here
             _max_abs_parts(M[j, j:m], u_max)
             piv = M[j, j]
             np.add(np.abs(piv.real), np.abs(piv.imag), out=pivot_mag[j])
             np.divide(1.0, piv, out=inv_pivot[j])
-            if j < m - 1:
-                r, c = m - j - 1, m + k - j - 1
-                l = np.multiply(M[j + 1:, j], inv_pivot[j], out=lbuf[:r])
-                t = np.multiply(l[:, None], M[j, None, j + 1:], out=tbuf[: r * c * n].reshape(r, c, n))
-                M[j + 1:, j + 1:] -= t
+            c = m + k - j - 1
+            for r in range(j + 1, m):  # one row at a time: the update stays in cache
+                np.multiply(M[r, j], inv_pivot[j], out=l)
+                M[r, j + 1:] -= np.multiply(l, M[j, j + 1:], out=t[:c])
         growth = np.maximum(u_max[0::2], u_max[1::2]) / np.maximum(a_max[0::2], a_max[1::2])
         ratio = pivot_mag.max(axis=0) / pivot_mag.min(axis=0)
         X = _back_substitute(M, inv_pivot, work=work)
