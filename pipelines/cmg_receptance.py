@@ -93,18 +93,27 @@ def _solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
     return bt.transpose_samples(_solve_entry_major(bt.entry_major(A), bt.entry_major(B), what))
 
 
-def _solve_entry_major(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
+def _solve_entry_major(A: NDArray, B: NDArray, what: str, pattern: NDArray | None = None) -> NDArray[np.complex128]:
     """``A^-1 B`` for entry-major ``A [m, m, n]``, ``B [m, k, n]``, equilibrated (``D A D``), checked.
 
     One magnitude pass gives the scaling and the structural pattern (entries
     zero in every sample are neither scaled nor eliminated). A diagonal ``A``
     (e.g. a lumped mass or uncoupled joint springs) is divided out directly,
     with the same operations as the general path (same bits): its
-    equilibrated pivot ratio is 1 (``inf`` where a pivot is 0)."""
+    equilibrated pivot ratio is 1 (``inf`` where a pivot is 0). ``pattern [m, m]``: where ``A`` may be
+    nonzero, when the caller knows it (the others are then not even read)."""
     m, k = A.shape[0], B.shape[1]
-    a = bt._magnitude(A)
-    nz_a = a.max(axis=-1) != 0  # (NaN counts as nonzero)
-    s = np.maximum(a.max(axis=1), a.max(axis=0))  # [m, n]
+    if pattern is None:
+        a = bt._magnitude(A)
+        nz_a = a.max(axis=-1) != 0  # (NaN counts as nonzero)
+        s = np.maximum(a.max(axis=1), a.max(axis=0))  # [m, n]
+    else:
+        nz_a = np.asarray(pattern, dtype=bool)
+        s = np.zeros((m,) + A.shape[2:])
+        for i, j in zip(*np.nonzero(nz_a)):
+            a_ij = bt._magnitude(A[i, j])
+            np.maximum(s[i], a_ij, out=s[i])
+            np.maximum(s[j], a_ij, out=s[j])
     if not np.any(nz_a & ~np.eye(m, dtype=bool)):
         _check(np.where(np.all(s > 0, axis=0), 1.0, np.inf), what)
         s[s <= 0] = 1.0
@@ -260,10 +269,12 @@ class _CMGSide:
         labels = part.dof_labels
         fw = np.array([labels.index(f"flywheel+{d}") for d in cmg.DIRECTIONS])
         g = np.array([labels.index(f"gimbal+{d}") for d in cmg.DIRECTIONS])
-        Zt = dynamic_stiffness(omega, *(np.swapaxes(a, -1, -2) for a in (part.M, part.K, part.C, part.G)))  # Z^T
+        mats = [np.swapaxes(np.asarray(a, dtype=float), -1, -2) for a in (part.M, part.K, part.C, part.G)]
+        Zt = dynamic_stiffness(omega, *mats)  # Z^T entry-major [12, 12, n], only its structural nonzeros computed
         E = np.zeros((Zt.shape[0], 6, n), dtype=np.complex128)
         E[g, np.arange(6)] = 1.0
-        X = _solve_entry_major(Zt, E, "substructure I")  # [12, 6, n]: X[a, i] = Y_I[g_i, a]
+        pattern = np.any([np.any(a != 0, axis=tuple(range(a.ndim - 2))) for a in mats], axis=0)
+        X = _solve_entry_major(Zt, E, "substructure I", pattern)  # [12, 6, n]: X[a, i] = Y_I[g_i, a]
         joint = cmg.gimbal_connection_part(params)
         eye = np.broadcast_to(np.eye(6, dtype=np.complex128)[:, :, None], (6, 6, n))
         Gamma = _solve_entry_major(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint")
