@@ -115,10 +115,16 @@ def solve_unpivoted(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], NDA
 
 def _max_abs_parts(rows: NDArray, out: NDArray | None = None) -> NDArray[np.float64]:
     """``max(|Re|, |Im|)`` over the leading axes of ``rows [..., N]`` (complex, last axis contiguous) as
-    ``[2 N]`` (real and imaginary part of each sample side by side); ``out`` accumulates (maximum)."""
-    v = np.abs(rows.view(np.float64)).reshape(-1, 2 * rows.shape[-1])
-    m = v.max(axis=0)
-    return m if out is None else np.maximum(out, m, out=out)
+    ``[2 N]`` (real and imaginary part of each sample side by side); ``out`` accumulates (maximum).
+    Row by row through one scratch row (NumPy's reduction over the leading axis is slower)."""
+    v = rows.view(np.float64).reshape(-1, 2 * rows.shape[-1])
+    if out is None:
+        out = np.abs(v[0])
+        v = v[1:]
+    row = np.empty(v.shape[1])
+    for x in v:
+        np.maximum(out, np.abs(x, out=row), out=out)
+    return out
 
 
 def workspace_array(work: dict | None, name: str, shape: tuple[int, ...], dtype=np.complex128) -> NDArray:
