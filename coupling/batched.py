@@ -11,8 +11,9 @@ the stacked layout.
 - `solve_unpivoted_in_place`: Gaussian elimination without row exchanges of
   the augmented stack ``[A | B]`` in place (any number of right-hand sides,
   one NumPy call per row of each rank-one update, scratch arrays reusable
-  from call to call through `workspace_array`), with the growth factor that tells which
-  samples to re-solve with a pivoting solver and the ratio of the largest to
+  from call to call through `workspace_array`), with the growth factor that
+  tells which samples to re-solve with a pivoting solver and the ratio of the
+  largest to
   the smallest pivot magnitude (a cheap condition estimate:
   ``kappa >= |u_11| / |u_mm|``) for each sample; `solve_unpivoted` the same
   on a copy. Passive flexibilities and dynamic stiffnesses rarely need row
@@ -20,16 +21,16 @@ the stacked layout.
 - `solve_unpivoted_sparse_in_place`: the same following a structural pattern
   (entries zero in every sample are skipped, with their fill-in), so a
   sparse 12 x 12 dynamic stiffness costs little more than its nonzeros.
-- `equilibration`: the symmetric scaling ``D A D`` of `coupling._linalg`.
 - `transpose_samples` / `entry_major` convert from and to the stacked layout
   ``[*samples, m, n]`` (where NumPy's own stacked ``matmul`` is fast).
 
 On the 6 x 6 interface stack of the default couple run (57 600 samples, 6
-right-hand sides, one BLAS thread, 2-core Xeon at load 1.7) the in-place
-elimination and back substitution take about 2 us of CPU per sample
-(0.12 s), against 3.6 us for ``np.linalg.solve`` (one LAPACK call per
-sample); 1.4 % of the samples have a growth factor above 10 and are
-re-solved with LAPACK. The results agree with LAPACK's to 1e-13 per sample.
+right-hand sides, blocks of 7200, one thread, 2-core Xeon at load 0.9) the
+in-place elimination, growth and back substitution take 1.3-1.4 us of CPU
+per sample (about 0.08 s), against 3.6 us for ``np.linalg.solve`` (one
+LAPACK call per sample); 1.4 % of the samples have a growth factor above 10
+and are re-solved with LAPACK. The results agree with LAPACK's to 1e-13 per
+sample.
 """
 
 from __future__ import annotations
@@ -53,15 +54,6 @@ def _magnitude(a: NDArray) -> NDArray[np.float64]:
     if not np.iscomplexobj(a):
         return np.abs(a)
     return np.abs(a.real) + np.abs(a.imag)
-
-
-def equilibration(A: NDArray) -> NDArray[np.float64]:
-    """``d [m, ...]`` with ``D A D`` equilibrated: ``d_i = 1 / sqrt(max(row i max, column i max))`` of ``|a|``."""
-    a = _magnitude(A)
-    s = a.max(axis=1)
-    np.maximum(s, a.max(axis=0), out=s)
-    s[s <= 0] = 1.0
-    return 1.0 / np.sqrt(s)
 
 
 def _augmented(A: NDArray, B: NDArray) -> tuple[NDArray[np.complex128], tuple[int, ...]]:
