@@ -13,8 +13,7 @@ the stacked layout.
   one NumPy call per row of each rank-one update, scratch arrays reusable
   from call to call through `workspace_array`), with the growth factor that
   tells which samples to re-solve with a pivoting solver and the ratio of the
-  largest to
-  the smallest pivot magnitude (a cheap condition estimate:
+  largest to the smallest pivot magnitude (a cheap condition estimate:
   ``kappa >= |u_11| / |u_mm|``) for each sample; `solve_unpivoted` the same
   on a copy. Passive flexibilities and dynamic stiffnesses rarely need row
   exchanges once equilibrated.
