@@ -18,6 +18,9 @@ own (import, compute steps, results.h5 with each filter, its SHA-256 for the
 manifest, CSV, each figure) and the whole command in a fresh process with and
 without ``--no-plots``, in wall and CPU seconds (CPU of all processes: on a
 busy machine the comparable figure).
+
+``--timeline`` only runs the command three times with ``CMGPLATE_TIMELINE`` set
+(`common.timeline`) and prints the fastest run's events, process by process.
 """
 
 from __future__ import annotations
