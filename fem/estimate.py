@@ -26,7 +26,8 @@ from common.resources import Estimate
 from .config import PlateConfig
 
 N_REF = 26145  # field DOFs of the default plate (before constraints)
-PEAK_BYTES_PER_DOF = 8.1e3  # at N_REF; fitted to 5k-39k DOF builds (CHOLMOD factor), within 10 %
+PEAK_BYTES_PER_DOF = 5.0e3  # at N_REF; refitted to the field-pair assembly (bench/memory.py, default and fine builds:
+# estimate / measured 1.13-1.16 with SuperLU, 0.94-0.97 with PARDISO)
 PEAK_EXPONENT = -0.05
 SECONDS_REF = 9.0  # default build (compute) on the shared 2-core development machine at load ~6 (bench/scale.py)
 SECONDS_EXPONENT = 0.9  # fitted over 22 k - 1 M DOFs there (PARDISO; 1 M DOFs: 273 s)

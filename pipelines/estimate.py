@@ -20,7 +20,9 @@ couple steps (``bench/memory.py`` checks the total against the measured peak):
   form's temporaries for one right-hand side (``working_bytes(T, S, 1)``) and
   970 B per angle and speed and 8.8 kB per speed (the engine);
 - coupled modes: 320 kB per angle;
-- reading the plate file: three times its size (bytes, HDF5 image, arrays).
+- reading the plate file: three times its size (bytes, HDF5 image, arrays);
+- writing results.h5: three times the kept arrays (the arrays, the file image
+  built in memory, its bytes), measured 1.00 at 72 angles by ``bench/memory.py``.
 """
 
 from __future__ import annotations
@@ -60,7 +62,9 @@ def couple_run(n_angles: int, n_freq: int, n_speeds: int, plate_bytes: int) -> E
     est.add("transfer functions", read + kept_tf + temp_tf, SECONDS_TF * T * F)
     est.add("speed sweep", read + kept_tf + kept_ts + temp_ts, SECONDS_TS * T * S)
     est.add("coupled modes", read + kept_tf + kept_ts + MODES_T * T, SECONDS_T * T)
-    est.add("write results", read + 2.0 * (kept_tf + kept_ts), 2e-9 * (kept_tf + kept_ts))
+    # the kept arrays, the file's image in the HDF5 core driver and its bytes (common.files.atomic_h5): three
+    # copies of the uncompressed default (a compressed file's image is smaller: on the safe side then)
+    est.add("write results", read + 3.0 * (kept_tf + kept_ts), 2e-9 * (kept_tf + kept_ts))
     est.output_bytes = int(kept_tf + kept_ts + 1e6)  # results.h5 (uncompressed) + CSVs and figures
     return est
 
