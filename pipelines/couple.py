@@ -378,37 +378,35 @@ def figure_jobs(res: CoupleResults, out: Path, k: int) -> list[tuple]:
     """(function, args) of every figure whose data is in ``res`` so far (``args[0]``: its path); ``k`` the
     plot-angle index. Largest first (the 12-panel speed sweep): two workers then finish together."""
     d, th = res.datasets, res.gimbal_angle_deg
-    jobs: dict[str, tuple] = {}
+    jobs: list[tuple] = []
     if "speed_sweep/flexible_load" in d:
-        name = f"speed_sweep_theta{th[k]:g}.png"
-        jobs[name] = (report.plot_speed_sweep, (
-            out / name, d["speed_sweep/rpm"],
+        jobs.append((report.plot_speed_sweep, (
+            out / f"speed_sweep_theta{th[k]:g}.png", d["speed_sweep/rpm"],
             {"flexible plate": d["speed_sweep/flexible_load"][k], "rigid base": d["speed_sweep/rigid_load"][k]},
             {"flexible plate": d["speed_sweep/flexible_accel"][k]},
-            f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm))
+            f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm)))
     if "flexible/reaction_load_fundamental" in d:
-        jobs["fig15_reaction_loads.png"] = (report.plot_versus_angle, (
+        jobs.append((report.plot_versus_angle, (
             out / "fig15_reaction_loads.png", th,
             {"flexible plate": d["flexible/reaction_load_fundamental"], "rigid base": d["rigid/reaction_load_fundamental"]},
             LOAD_LABELS, LOAD_UNITS,
-            f"Reaction loads at the {res.spin_speed_rpm / 60:g} Hz fundamental vs gimbal angle (Fig. 15)"))
-        jobs["mount_accel_vs_angle.png"] = (report.plot_versus_angle, (
+            f"Reaction loads at the {res.spin_speed_rpm / 60:g} Hz fundamental vs gimbal angle (Fig. 15)")))
+        jobs.append((report.plot_versus_angle, (
             out / "mount_accel_vs_angle.png", th,
             {"coupled (DSM)": d["flexible/mount_accel_fundamental"], "traditional": d["traditional/mount_accel_fundamental"]},
             ACCEL_LABELS, ACCEL_UNITS,
-            "Mount acceleration at the fundamental: coupled vs traditional (rigid-base loads on the bare plate)"))
+            "Mount acceleration at the fundamental: coupled vs traditional (rigid-base loads on the bare plate)")))
     if "flexible/load_transfer" in d:
         for name, key, labels, units in (("load", "load_transfer", LOAD_LABELS, LOAD_UNITS),
                                          ("accel", "accel_transfer", ACCEL_LABELS, ACCEL_UNITS)):
             curves = {"flexible plate": d[f"flexible/{key}"][k][:, :, 0]}
             if name == "load":
                 curves["rigid base"] = d["rigid/load_transfer"][k][:, :, 0]
-            file = f"{name}_transfer_theta{th[k]:g}.png"
-            jobs[file] = (report.plot_transfers, (
-                out / file, res.frequency_hz, curves, labels, units,
+            jobs.append((report.plot_transfers, (
+                out / f"{name}_transfer_theta{th[k]:g}.png", res.frequency_hz, curves, labels, units,
                 f"{name} transfer functions at gimbal angle {th[k]:g} deg (input: unit Fx at the flywheel COM, frame g)",
-                "Fx_g"))
-    return list(jobs.values())
+                "Fx_g")))
+    return jobs
 
 
 class FigureFeed:
