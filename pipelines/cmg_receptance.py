@@ -164,13 +164,6 @@ def _angle_coefficients(theta: NDArray) -> tuple[NDArray, NDArray]:
     return np.stack([one, c, s], 1), np.stack([one, c, s, c * c, c * s, s * s], 1)
 
 
-def _combine_entry_major(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
-    """``sum_k coef[t, k] terms[:, :, k]`` for every angle t: ``[a, b, T, n]`` from ``terms [a, b, K, n]``."""
-    a, b, K, n = terms.shape
-    real = terms.view(np.float64).reshape(a * b, K, 2 * n)
-    return np.matmul(coef, real).view(np.complex128).reshape(a, b, coef.shape[0], n)
-
-
 def _solve_in_place(M: NDArray, originals, work: dict | None = None, pattern: NDArray | None = None
                     ) -> tuple[NDArray, NDArray]:
     """Solve the augmented stack ``M = [S | rhs]`` ``[m, m + k, N]`` in place; returns ``(X, estimate)``.
