@@ -67,6 +67,8 @@ from .sources import CMGSource
 
 CONDITION_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
+_MARGIN = 1.0 - 1e-9
+"""The whole-stack test of `solve_scaled` passes only this far inside the limit (rounding of the per-sample test)."""
 CHUNK_FREQUENCIES = 2400
 """Most frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results."""
 SPLIT_FREQUENCIES = 256
@@ -131,8 +133,13 @@ def solve_scaled(A: NDArray, B: NDArray, what: str, rhs_size: NDArray | None = N
         y = np.linalg.solve(A, B)
     except np.linalg.LinAlgError as exc:  # an exactly singular sample: the engine names the DOFs
         raise FastPathDeclined(f"{what}: singular system ({exc})") from exc
+    if y.size == 0:
+        return y
+    rhs = _largest(np.broadcast_to(B, y.shape)) if rhs_size is None else np.broadcast_to(rhs_size, y.shape[:-2])
+    v = y.view(np.float64)
+    if max(v.max(), -v.min()) <= _MARGIN * CONDITION_LIMIT * rhs.min():  # NaN fails: per sample below
+        return y  # the largest entry of the whole stack against the smallest bound: every sample passes
     top = _largest(y)
-    rhs = _largest(np.broadcast_to(B, y.shape)) if rhs_size is None else np.broadcast_to(rhs_size, top.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         estimate = np.where(rhs > 0, top / rhs, np.where(top == 0, 0.0, np.inf))  # a zero right-hand side: y = 0
     if not np.all(estimate <= CONDITION_LIMIT):  # NaN fails too
@@ -163,26 +170,76 @@ def angle_coefficients(theta: NDArray) -> tuple[NDArray, NDArray]:
     return np.stack([one, c, s], 1), np.stack([one, c, s, c * c, c * s, s * s], 1)
 
 
+def _selections(maps: list[NDArray]) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """``(index, sign)`` [K, p] with ``maps[t] @ x == x[index[t]] * sign[t]`` exactly, for maps [p, q] whose
+    rows hold at most one nonzero entry, +-1 (a row of zeros: sign 0)."""
+    index, sign = np.zeros((len(maps), maps[0].shape[0]), dtype=np.intp), np.zeros((len(maps), maps[0].shape[0]))
+    for t, m in enumerate(maps):
+        rows, cols = np.nonzero(m)
+        assert len(set(rows)) == len(rows) and np.all(np.abs(m[rows, cols]) == 1), "not a signed selection"
+        index[t, rows], sign[t, rows] = cols, m[rows, cols]
+    return index, sign
+
+
+_MATRIX_TERMS = [_selections([np.kron(rotation_terms()[a], rotation_terms()[b]) for a, b in pairs])
+                 for pairs in _PAIRS]
+"""Entries of the products ``R_a X R_b^T = kron(R_a, R_b) x`` (``x`` the row-major ``X [6, 6]``) of each term."""
+_VECTOR_TERMS = _selections(list(rotation_terms()))
+"""Rows of the three terms of ``R b``."""
+
+
 def _rotated(X: NDArray) -> NDArray[np.complex128]:
-    """The six terms of ``R X R^T`` ``[6, n, 6, 6]`` from ``X [n, 6, 6]`` (coefficients of `angle_coefficients`)."""
-    R = rotation_terms()
-    out = np.zeros((6,) + X.shape, dtype=np.complex128)
-    for t, pairs in enumerate(_PAIRS):
-        for a, b in pairs:
-            out[t] += R[a] @ X @ R[b].T
-    return out
+    """The six terms of ``R X R^T`` ``[6, n, 6, 6]`` from ``X [n, 6, 6]`` (coefficients of `angle_coefficients`).
+
+    The rotation terms hold only 0 and +-1 entries: each term is a signed selection of the entries of X, the
+    matrix products exactly, without them."""
+    flat = np.ascontiguousarray(X, dtype=np.complex128).reshape(-1, 36)
+    out = np.empty((6,) + flat.shape, dtype=np.complex128)
+    part = np.empty_like(flat)
+    for t, (index, sign) in enumerate(_MATRIX_TERMS):
+        np.take(flat, index[0], axis=1, out=out[t], mode="clip")
+        out[t] *= sign[0]
+        for i, s in zip(index[1:], sign[1:]):  # the second product of a pair
+            np.take(flat, i, axis=1, out=part, mode="clip")
+            part *= s
+            out[t] += part
+    return out.reshape((6,) + X.shape)
 
 
 def _rotated_vectors(b: NDArray) -> NDArray[np.complex128]:
-    """The three terms of ``R b`` ``[3, n, 6, k]`` from ``b [n, 6, k]``."""
-    return np.stack([R @ b for R in rotation_terms()])
+    """The three terms of ``R b`` ``[3, n, 6, k]`` from ``b [n, 6, k]`` (signed row selections, as `_rotated`)."""
+    index, sign = _VECTOR_TERMS
+    out = np.empty((3,) + b.shape, dtype=np.complex128)
+    for t in range(3):
+        np.take(b, index[t], axis=-2, out=out[t], mode="clip")
+        out[t] *= sign[t][:, None]
+    return out
 
 
-def combine(coef: NDArray[np.float64], terms: NDArray[np.complex128]) -> NDArray[np.complex128]:
-    """``sum_k coef[t, k] terms[k]`` ``[T, *rest]`` from ``terms [K, *rest]``: one real matrix product."""
-    K, rest = terms.shape[0], terms.shape[1:]
-    flat = coef @ np.ascontiguousarray(terms).view(np.float64).reshape(K, -1)
-    return flat.view(np.complex128).reshape((coef.shape[0],) + rest)
+def _flat(a: NDArray[np.complex128], rows: int) -> NDArray[np.float64]:
+    """The real view ``[rows, -1]`` of a complex array (ValueError where that needs a copy)."""
+    return a.view(np.float64).reshape((rows, -1), copy=False)
+
+
+def combine(coef: NDArray[np.float64], terms: NDArray[np.complex128], out: NDArray | None = None
+            ) -> NDArray[np.complex128]:
+    """``sum_k coef[t, k] terms[k]`` ``[T, *rest]`` from ``terms [K, *rest]``: one real matrix product
+    (into ``out`` [T, *rest] if given)."""
+    if out is None:
+        out = np.empty((coef.shape[0],) + terms.shape[1:], dtype=np.complex128)
+    return _combine_flat(coef, _flat(np.ascontiguousarray(terms), terms.shape[0]), out)
+
+
+def _combine_flat(coef: NDArray[np.float64], flat: NDArray[np.float64], out: NDArray) -> NDArray[np.complex128]:
+    """`combine` from the real view ``flat`` [K, 2 * out[0].size] of the terms (its rows may be strided: the
+    samples of a block); in place where ``out``'s entries after its first axis are contiguous, else assigned."""
+    try:
+        target = _flat(out, coef.shape[0])
+    except ValueError:
+        out[...] = (coef @ flat).view(np.complex128).reshape(out.shape)
+    else:
+        np.matmul(coef, flat, out=target)
+    return out
 
 
 class _Side:
@@ -300,8 +357,10 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
         for i, (c, side) in enumerate(zip(sources, sides)):
             mu = solve(side.P, side.b, "gimbal joint on the rigid base")  # [n, 6, k]
             to_plate = c.T0 @ side.inverse_transfer.T
-            terms = np.stack([(to_plate @ R) @ mu for R in rotation_terms()])  # [3, n, 6, k]
-            out.rigid_load[:, ch, i] = combine(coefs[i][0], terms)
+            terms = np.empty((3,) + mu.shape, dtype=np.complex128)  # [3, n, 6, k]
+            for t, R in enumerate(rotation_terms()):
+                np.matmul(to_plate @ R, mu, out=terms[t])
+            combine(coefs[i][0], terms, out=out.rigid_load[:, ch, i])
     if not flexible:
         return
     Hc = H[ch]
@@ -338,29 +397,29 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
     if disp_p is not None:
         disp_p *= d[:, None, :]
     cols = N * k
-    P = (out.point_disp.shape[2] * 6) if out.point_disp is not None else 0
+    P_flat = [_flat(t, 6) for t in P_terms]  # [6, n * 72]: a block's samples are a slice of columns
+    b_flat = [_flat(t, 3) for t in b_terms]  # [3, n * 12 k]
+    outputs = [(a, r) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel), (out.point_disp, disp_p))
+               if a is not None and r is not None]
     for tb, fb in _blocks(T, n, N, cols):
         nt, nf = tb.stop - tb.start, fb.stop - fb.start
-        if N == 1:  # D S D and D rhs straight from the combined terms
-            S = combine(coefs[0][1][tb], P_terms[0][:, fb])
+        S = np.empty((nt, nf, m, m), dtype=np.complex128)  # D S D
+        rhs = np.empty((nt, nf, m, cols), dtype=np.complex128)  # D rhs
+        if N == 1:  # straight from the combined terms
+            _combine_flat(coefs[0][1][tb], P_flat[0][:, 72 * fb.start:72 * fb.stop], S)
             S += Q[None, fb]
-            rhs = combine(coefs[0][0][tb], b_terms[0][:, fb])
+            _combine_flat(coefs[0][0][tb], b_flat[0][:, 12 * k * fb.start:12 * k * fb.stop], rhs)
         else:
-            S = np.repeat(Q[None, fb], nt, axis=0)  # D S D [nt, nf, 6N, 6N]
-            rhs = np.zeros((nt, nf, m, cols), dtype=np.complex128)
+            S[...] = Q[None, fb]
+            rhs[...] = 0.0
             for i in range(N):
                 sl = slice(6 * i, 6 * i + 6)
                 S[:, :, sl, sl] += combine(coefs[i][1][tb], P_terms[i][:, fb])
-                rhs[:, :, sl, i * k:(i + 1) * k] = combine(coefs[i][0][tb], b_terms[i][:, fb])
+                combine(coefs[i][0][tb], b_terms[i][:, fb], out=rhs[:, :, sl, i * k:(i + 1) * k])
         y = solve_scaled(S, rhs, "gimbal-joint interface", rhs_size[fb])  # D^-1 (joint loads on the c1s)
         fs = slice(ch.start + fb.start, ch.start + fb.stop)
-        shape = (nt, nf, N, 6, N, k)
-        if out.mount_load is not None:
-            out.mount_load[tb, fs] = (lam1[fb] @ y).reshape(shape)
-        if out.mount_accel is not None:
-            out.mount_accel[tb, fs] = (accel[fb] @ y).reshape(shape)
-        if disp_p is not None and out.point_disp is not None:
-            out.point_disp[tb, fs] = (disp_p[fb] @ y).reshape((nt, nf, P // 6, 6, N, k))
+        for a, r in outputs:  # [nt, nf, 6 (N or P), N k] views of the results
+            np.matmul(r[fb], y, out=a[tb, fs].reshape((nt, nf, -1, cols), copy=False))
 
 
 def _interface_scaling(Q: NDArray, P: list[NDArray]) -> NDArray[np.float64]:

@@ -26,10 +26,20 @@ def dynamic_stiffness(
     ``(B, 1, n, n)`` adds a batch dimension. Real when ``C`` and ``G`` are None.
     """
     w = np.asarray(omega_rad_s, dtype=float)[:, None, None]
-    Z = np.asarray(stiffness) - w**2 * np.asarray(mass)
-    for extra in (damping, gyroscopic):
-        if extra is not None:
-            Z = Z + 1j * w * np.asarray(extra)
+    K, M = np.asarray(stiffness), np.asarray(mass)
+    extras = [np.asarray(a) for a in (damping, gyroscopic) if a is not None]
+    if not extras or any(np.iscomplexobj(a) for a in (K, M, *extras)):
+        Z = K - w**2 * M
+        for extra in extras:
+            Z = Z + 1j * w * extra
+        return Z
+    # real matrices: real and imaginary parts written in place (the same values, without complex temporaries)
+    Z = np.empty(np.broadcast_shapes(w.shape, K.shape, M.shape, *(a.shape for a in extras)), dtype=np.complex128)
+    np.multiply(w**2, M, out=Z.real)
+    np.subtract(K, Z.real, out=Z.real)
+    np.multiply(w, extras[0], out=Z.imag)
+    for extra in extras[1:]:
+        Z.imag += w * extra
     return Z
 
 
