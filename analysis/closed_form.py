@@ -73,7 +73,7 @@ CHUNK_FREQUENCIES = 2400
 """Most frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results."""
 SPLIT_FREQUENCIES = 256
 """Grids of this many frequencies or more are computed in two chunks at least."""
-BLOCK_BYTES = 24 * 2**20
+BLOCK_BYTES = 4 * 2**20
 """Interface work of one block of configuration-frequency samples (the block is sized to it)."""
 THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 """Threads over the frequency chunks (the chunks are independent: same bits with any number of threads)."""
@@ -101,7 +101,21 @@ class Coupled:
 
 def _magnitude(a: NDArray) -> NDArray[np.float64]:
     """``|Re| + |Im|``: within sqrt(2) of ``|a|`` and cheaper."""
-    return np.abs(a.real) + np.abs(a.imag) if np.iscomplexobj(a) else np.abs(a)
+    if not np.iscomplexobj(a):
+        return np.abs(a)
+    out = np.abs(a.real)
+    out += np.abs(a.imag)
+    return out
+
+
+def _row_column_max(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``max(max_k a[..., j, k], max_k a[..., k, j])`` [..., m] of a stack ``a [..., m, m]`` (m whole-stack
+    maxima: faster than reductions over the short axes)."""
+    b = np.maximum(a, np.swapaxes(a, -1, -2))
+    s = b[..., 0].copy()
+    for j in range(1, a.shape[-1]):
+        np.maximum(s, b[..., j], out=s)
+    return s
 
 
 def _largest(a: NDArray) -> NDArray[np.float64]:
@@ -116,7 +130,7 @@ def solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
     ``D A D y = D B``, ``X = D y`` with ``D = diag(1/sqrt(s))``, ``s_j`` the largest magnitude in row or
     column j (so every row and column of ``DAD`` has an entry of magnitude about 1); `solve_scaled` checks."""
     a = _magnitude(A)
-    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
+    s = _row_column_max(a)
     s[~(s > 0)] = 1.0
     d = 1.0 / np.sqrt(s)
     y = solve_scaled(A * (d[..., :, None] * d[..., None, :]), B * d[..., :, None], what)
@@ -401,10 +415,13 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
     b_flat = [_flat(t, 3) for t in b_terms]  # [3, n * 12 k]
     outputs = [(a, r) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel), (out.point_disp, disp_p))
                if a is not None and r is not None]
-    for tb, fb in _blocks(T, n, N, cols):
+    blocks = _blocks(T, n, N, cols)
+    most = max((tb.stop - tb.start) * (fb.stop - fb.start) for tb, fb in blocks)
+    S_work, rhs_work = np.empty((most, m, m), dtype=np.complex128), np.empty((most, m, cols), dtype=np.complex128)
+    for tb, fb in blocks:
         nt, nf = tb.stop - tb.start, fb.stop - fb.start
-        S = np.empty((nt, nf, m, m), dtype=np.complex128)  # D S D
-        rhs = np.empty((nt, nf, m, cols), dtype=np.complex128)  # D rhs
+        S = S_work[:nt * nf].reshape(nt, nf, m, m)  # D S D
+        rhs = rhs_work[:nt * nf].reshape(nt, nf, m, cols)  # D rhs
         if N == 1:  # straight from the combined terms
             _combine_flat(coefs[0][1][tb], P_flat[0][:, 72 * fb.start:72 * fb.stop], S)
             S += Q[None, fb]
@@ -428,7 +445,7 @@ def _interface_scaling(Q: NDArray, P: list[NDArray]) -> NDArray[np.float64]:
     a = _magnitude(Q)
     for i, p in enumerate(P):
         a[:, 6 * i:6 * i + 6, 6 * i:6 * i + 6] += _magnitude(p)
-    s = np.maximum(a.max(axis=-1), a.max(axis=-2))
+    s = _row_column_max(a)
     for i in range(len(P)):
         for x, z in ((0, 2), (3, 5)):
             s[:, 6 * i + x] = s[:, 6 * i + z] = np.maximum(s[:, 6 * i + x], s[:, 6 * i + z])

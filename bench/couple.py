@@ -13,11 +13,14 @@ receptances block-diagonally, form the full coupled receptance
 ``Y - Y B^T pinv(B Y B^T + Gamma) B Y`` with ``np.linalg.pinv`` (vectorized over
 frequency, as in pyFBS examples) for every gimbal angle, then read the
 interface forces and the mount response off it. All run in this process on
-the same data; their results are compared.
+the same data; their results are compared. The closed form as it was at commit
+`BASELINE` (before the removal of its copies and small products, read from the
+git history) runs alternately with this tree's, 5 runs each by default: best
+and median.
 
 ``--previous-end-to-end`` runs ``python -m pipelines.couple`` (every file, then
-``--no-plots``) of this tree and of commit `PREVIOUS` (extracted with ``git
-archive``) alternately on the same plate file and prints the best wall time of
+``--no-plots``) of this tree and of commit `PREVIOUS` or ``--against COMMIT``
+(extracted with ``git archive``) alternately on the same plate file and prints the best wall time of
 each and of its steps: the end-to-end effect of the solver choice (and of the
 figure workers now starting after the inputs are checked).
 
@@ -58,6 +61,27 @@ from pipelines.cmg_plate import drop_zero, harmonic_response, transfers  # noqa:
 PREVIOUS = "63d2bd6"
 """The commit whose closed form (``pipelines/cmg_receptance.py`` + ``coupling/batched.py``, the hand-written
 entry-major elimination) is the baseline: the last one before `analysis.closed_form`."""
+BASELINE = "68dead7"
+"""The commit whose `analysis.closed_form` (LAPACK, before the removal of its copies and small products) is
+timed beside this tree's in the same run."""
+
+
+def baseline_closed_form(commit: str = BASELINE) -> types.ModuleType | None:
+    """``analysis.closed_form`` as it was at ``commit``, read from the git history (None without it); it raises
+    this tree's `FastPathDeclined`, so that `analysis.solve` falls back to the engine as with this tree's."""
+    from analysis import closed_form
+
+    try:
+        code = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:analysis/closed_form.py"], check=True,
+                              capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    module = types.ModuleType("analysis._baseline_closed_form")
+    module.__package__ = "analysis"
+    sys.modules[module.__name__] = module  # dataclasses look their module up
+    exec(compile(code, f"{commit}:analysis/closed_form.py", "exec"), module.__dict__)
+    module.FastPathDeclined = closed_form.FastPathDeclined
+    return module
 
 
 def previous_closed_form() -> types.ModuleType | None:
@@ -78,11 +102,14 @@ def previous_closed_form() -> types.ModuleType | None:
     return module
 
 
-def project_analysis(params, theta, freq, H, W, H_spin, method="closed_form", threads=None):
-    """Transfers and fundamentals through `pipelines.cmg_plate` (`analysis.closed_form`, or the engine)."""
-    from analysis import closed_form
+def project_analysis(params, theta, freq, H, W, H_spin, method="closed_form", threads=None, module=None):
+    """Transfers and fundamentals through `pipelines.cmg_plate` (`analysis.closed_form`, or the engine;
+    ``module``: another closed form in its place, e.g. `baseline_closed_form`)."""
+    from analysis import closed_form, solve
 
-    with mock.patch.object(closed_form, "THREADS", threads or closed_form.THREADS):
+    module = module or closed_form
+    with mock.patch.object(solve, "closed_form", module), \
+            mock.patch.object(module, "THREADS", threads or closed_form.THREADS):
         tr = transfers(params, theta, freq, H, method=method)
         fund = harmonic_response(params, theta, np.array([W]), H_spin, method=method)
     return tr, fund
@@ -141,11 +168,15 @@ def pinv_recipe(params, theta, freq, H, W, H_spin):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--plate", type=Path, default=Path("out/plate.h5"))
-    p.add_argument("--repeat", type=int, default=3, help="runs of each method (best taken; the recipe runs once)")
+    p.add_argument("--repeat", type=int, default=5,
+                   help="runs of each method (best and median; the recipe runs once; the closed forms alternate)")
     p.add_argument("--end-to-end", action="store_true", help="also time every step of python -m pipelines.couple")
     p.add_argument("--only-end-to-end", action="store_true", help="skip the compute comparison")
     p.add_argument("--previous-end-to-end", action="store_true",
-                   help=f"only python -m pipelines.couple of this tree against commit {PREVIOUS}")
+                   help="only python -m pipelines.couple of this tree against commit --against")
+    p.add_argument("--against", default=PREVIOUS, metavar="COMMIT",
+                   help=f"the commit of --previous-end-to-end (default {PREVIOUS}, the hand-written solver; "
+                        f"{BASELINE}: the closed form before its last rework)")
     p.add_argument("--timeline", action="store_true", help="only the event timeline of the couple command")
     args = p.parse_args()
     if args.plate.is_file():
@@ -174,30 +205,48 @@ def main() -> None:
     if args.only_end_to_end:
         return end_to_end(args.plate)
     if args.previous_end_to_end:
-        return previous_end_to_end(args.plate, args.repeat)
+        return previous_end_to_end(args.plate, args.repeat, args.against)
     print(f"machine: {machine()} at the start; {len(theta)} angles x {len(freq)} frequencies, 30 DOFs, 12 interface DOFs")
 
-    def best(fn):
-        ts, cs = [], []
-        for _ in range(args.repeat):
+    timings: dict[str, list[tuple[float, float]]] = {}
+    results = {}
+
+    def timed(name, fn, repeat):
+        """``repeat`` runs of ``fn`` recorded under ``name`` (wall, CPU of all threads); returns the last result."""
+        for _ in range(repeat):
             t0, c0 = time.perf_counter(), time.process_time()
-            r = fn()
-            ts.append(time.perf_counter() - t0)
-            cs.append(time.process_time() - c0)
-        return min(ts), min(cs), r
+            results[name] = fn()
+            timings.setdefault(name, []).append((time.perf_counter() - t0, time.process_time() - c0))
+        return results[name]
 
     from analysis import closed_form
 
     previous = previous_closed_form()
-    t_proj, c_proj, (tr, fund) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin))
-    t_one, c_one, _ = best(lambda: project_analysis(params, theta, freq, H, W, H_spin, threads=1))
+    baseline = baseline_closed_form()
+    fast = {f"closed form (analysis.closed_form, LAPACK, used by couple), {closed_form.THREADS} threads":
+            lambda: project_analysis(params, theta, freq, H, W, H_spin),
+            "closed form, one thread": lambda: project_analysis(params, theta, freq, H, W, H_spin, threads=1)}
+    if baseline is not None:
+        fast[f"closed form as at commit {BASELINE}, {closed_form.THREADS} threads"] = \
+            lambda: project_analysis(params, theta, freq, H, W, H_spin, module=baseline)
+        fast[f"closed form as at commit {BASELINE}, one thread"] = \
+            lambda: project_analysis(params, theta, freq, H, W, H_spin, threads=1, module=baseline)
     if previous is not None:
-        t_prev2, c_prev2, (tr_p, fund_p) = best(lambda: previous_analysis(previous, params, theta, freq, H, W, H_spin))
-        t_prev, c_prev, _ = best(lambda: previous_analysis(previous, params, theta, freq, H, W, H_spin, threads=1))
-    t_eng, c_eng, (tr_e, fund_e) = best(lambda: project_analysis(params, theta, freq, H, W, H_spin, "engine"))
-    args.repeat, repeat = 1, args.repeat
-    t_pinv, c_pinv, ref = best(lambda: pinv_recipe(params, theta, freq, H, W, H_spin))
+        fast[f"previous closed form (commit {PREVIOUS}, hand-written solver), {closed_form.THREADS} threads"] = \
+            lambda: previous_analysis(previous, params, theta, freq, H, W, H_spin)
+        fast["previous closed form, one thread"] = \
+            lambda: previous_analysis(previous, params, theta, freq, H, W, H_spin, threads=1)
+    for _ in range(args.repeat):  # alternately: a change of load hits every closed form alike
+        for name, fn in fast.items():
+            timed(name, fn, 1)
+    names = list(fast)
+    tr, fund = results[names[0]]
+    tr_e, fund_e = timed("analysis.engine on the coupling engine",
+                         lambda: project_analysis(params, theta, freq, H, W, H_spin, "engine"), args.repeat)
+    ref = timed("full coupled matrix, np.linalg.pinv per angle",
+                lambda: pinv_recipe(params, theta, freq, H, W, H_spin), 1)
     lf, af, lr = ref["grid"]
+    repeat = args.repeat
 
     def rel(a, b):
         return float(np.max(np.abs(a - b).max(axis=(-1, -2)) / np.abs(b).max(axis=(-1, -2))))
@@ -205,22 +254,27 @@ def main() -> None:
     def whole(a, b):
         return float(np.abs(a - b).max() / np.abs(b).max())
 
-    print(f"\n{'method':<68s} {'wall [s]':>9s} {'x':>6s} {'CPU [s]':>9s} {'x':>6s}")
-    rows = [(f"closed form (analysis.closed_form, LAPACK, used by couple), {closed_form.THREADS} threads",
-             t_proj, c_proj), ("closed form, one thread", t_one, c_one)]
-    if previous is not None:
-        rows.append((f"previous closed form (commit {PREVIOUS}, hand-written solver), {closed_form.THREADS} threads",
-                     t_prev2, c_prev2))
-        rows.append((f"previous closed form, one thread", t_prev, c_prev))
-    rows += [("analysis.engine on the coupling engine", t_eng, c_eng),
-             ("full coupled matrix, np.linalg.pinv per angle", t_pinv, c_pinv)]
-    for name, t, c in rows:
-        print(f"{name:<68s} {t:9.3f} {t / t_proj:6.1f} {c:9.3f} {c / c_proj:6.1f}")
-    print(f"(best of {repeat}, the recipe once; x = time / closed form's; CPU = process time of all threads; "
-          f"{load()} at the end)")
+    t_proj, c_proj = np.min(timings[names[0]], axis=0)
+    print(f"\n{'method':<68s} {'wall best':>9s} {'median':>7s} {'x':>6s} {'CPU best':>9s} {'median':>7s} {'x':>6s}")
+    for name, runs in timings.items():
+        (t, c), (tm, cm) = np.min(runs, axis=0), np.median(runs, axis=0)
+        print(f"{name:<68s} {t:9.3f} {tm:7.3f} {t / t_proj:6.1f} {c:9.3f} {cm:7.3f} {c / c_proj:6.1f}")
+    print(f"(seconds; best and median of {repeat} runs, the closed forms alternately, the recipe once; x = best / "
+          f"this closed form's best; CPU = process time of all threads; {load()} at the end)")
+    if baseline is None:
+        print(f"(closed form at commit {BASELINE} not shown: it is not in this checkout's git history)")
+    else:
+        tr_b, fund_b = results[names[2]]
+        print(f"\nclosed form vs the closed form at commit {BASELINE} (max |difference| / max |{BASELINE}| over the "
+              "whole array):")
+        for k in ("flexible_load", "flexible_accel", "rigid_load"):
+            print(f"  transfers {k}: {whole(getattr(tr, k), getattr(tr_b, k)):.1e}")
+        for k in ("flexible_load", "flexible_accel", "rigid_load", "traditional_accel"):
+            print(f"  fundamental {k}: {whole(getattr(fund, k), getattr(fund_b, k)):.1e}")
     if previous is None:
         print(f"(previous closed form not shown: commit {PREVIOUS} is not in this checkout's git history)")
     else:
+        tr_p, fund_p = results[next(n for n in names if n.startswith("previous closed form (commit"))]
         print("\nclosed form vs the previous closed form (max |difference| / max |previous| over the whole array):")
         for k in ("flexible_load", "flexible_accel", "rigid_load"):
             print(f"  transfers {k}: {whole(getattr(tr, k), getattr(tr_p, k)):.1e}")
@@ -328,17 +382,19 @@ def _wall_steps(stdout: str) -> dict[str, float]:
     return {k: float(v) for k, v in (item.rsplit(" ", 1) for item in line.split(":", 1)[1].split(", "))}
 
 
-def previous_end_to_end(plate: Path, repeat: int = 5) -> None:
-    """``python -m pipelines.couple`` (every file, then ``--no-plots``) of this tree and of commit `PREVIOUS`,
-    alternately, in fresh processes on the same plate file: best wall time of the command and of its steps."""
+def previous_end_to_end(plate: Path, repeat: int = 5, commit: str = PREVIOUS) -> None:
+    """``python -m pipelines.couple`` (every file, then ``--no-plots``) of this tree and of ``commit``,
+    alternately, in fresh processes on the same plate file: best and median wall time of the command, and the
+    steps of its best run."""
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "previous"
         old.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", PREVIOUS], check=True, capture_output=True).stdout
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit], check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
-        trees = {"this tree (numpy.linalg.solve)": ROOT, f"commit {PREVIOUS} (hand-written solver)": old}
+        trees = {"this tree": ROOT, f"commit {commit}" + (" (hand-written solver)" if commit == PREVIOUS else ""): old}
         for extra in ([], ["--no-plots"]):
             best: dict[str, tuple[float, dict]] = {}
+            walls: dict[str, list[float]] = {}
             for _ in range(repeat):
                 for name, root in trees.items():
                     env = {**os.environ, "PYTHONPATH": str(root)}
@@ -347,12 +403,14 @@ def previous_end_to_end(plate: Path, repeat: int = 5) -> None:
                                         "--out", str(Path(tmp) / "out"), "--quiet", "--allow-stale", *extra],
                                        check=True, cwd=root, env=env, capture_output=True, text=True)
                     wall = time.perf_counter() - t0
+                    walls.setdefault(name, []).append(wall)
                     if name not in best or wall < best[name][0]:
                         best[name] = (wall, _wall_steps(r.stdout))
             print(f"python -m pipelines.couple {' '.join(extra) or '(every file)'}, best of {repeat} alternating "
                   f"fresh runs ({load()}):")
             for name, (wall, steps) in best.items():
-                print(f"  {name:<44s} wall {wall:5.2f} s; steps: " + ", ".join(f"{k} {v:.2f}" for k, v in steps.items()))
+                print(f"  {name:<32s} wall best {wall:5.2f} s, median {np.median(walls[name]):5.2f} s; steps of the "
+                      "best: " + ", ".join(f"{k} {v:.2f}" for k, v in steps.items()))
 
 
 def timeline(plate: Path, repeat: int = 3) -> None:
