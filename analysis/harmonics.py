@@ -28,7 +28,7 @@ def source_models(model: Model, disturbances: Sequence[DisturbanceModel | None] 
 
 
 def operating_harmonics(model: Model, disturbances: Sequence[DisturbanceModel | None] = ()) -> dict[str, np.ndarray]:
-    """The ``harmonics/...`` datasets of a cluster run (``pipelines.cluster_file.VARS``), K = all lines of all
+    """The ``harmonics/...`` datasets of a cluster run (``pipelines.results_file.VARS``), K = all lines of all
     sources: ``source`` [K] (CMG names), ``h``, ``frequency_hz``, ``speed_rpm``, ``label``, ``valid`` [K];
     ``flywheel_load`` [K, 6] (frame g), ``mount_load`` [K, N, 6] (every CMG's mount), ``rigid_load`` [K, 6]
     (the source on a rigid base), ``point_disp``/``point_accel`` [K, P, 6], ``point_amplitude`` [K, P, 6]

@@ -5,10 +5,10 @@ source alone at its spectral line), the coherent sums over the imbalance
 phases and the phases of the worst case (`analysis.metrics`), the traditional
 estimate (rigid-base loads on the bare structure), each CMG's gimbal angle
 swept alone, the envelope over every gimbal configuration of the grid
-(`analysis.envelope`), and optionally the full-spectrum transfers at the
-operating configuration and the 1x speed sweep. The keys and their layout are
-those of ``pipelines.cluster_file.VARS``; `estimate` prices every step before
-anything is computed.
+(`analysis.envelope`). The responses over the gimbal-angle grid (fundamentals,
+transfers, speed sweep, coupled modes) are those of every run (`analysis.grid`).
+The keys and their layout are those of ``pipelines.results_file.VARS``;
+`estimate` prices every step before anything is computed.
 """
 
 from __future__ import annotations
@@ -25,19 +25,20 @@ from disturbance import DisturbanceModel
 from . import run as analysis
 from .closed_form import working_bytes
 from .envelope import angle_sweeps, envelope, memory_bytes
+from .grid import cmg_table, point_table
 from .harmonics import operating_harmonics
 from .metrics import PERCENTILES, coherent, point_quantities, worst_phases_deg
 from .model import Model
 
 
-def assemble(model: Model, envelope_angles: int, transfers: bool = False, sweep_rpm: np.ndarray | None = None,
-             disturbances: Sequence[DisturbanceModel | None] = ()) -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """Every dataset (``pipelines.cluster_file.VARS`` keys) and wall times (s) of the CMGs of ``model`` on its
-    structure, which has response points; ``envelope_angles`` G: the grid ``0, 360/G, ...`` deg of every CMG
-    (the caller has checked its memory, `estimate`); ``transfers``: also the transfer functions over the
-    structure's grid at the operating configuration; ``sweep_rpm`` [S]: also the 1x order sweep (every wheel
-    at each speed); ``disturbances`` [N] (or empty): each CMG's wheel disturbance, None for its parameters'
-    imbalance: every harmonic line of every CMG at the operating configuration (`analysis.harmonics`)."""
+def assemble(model: Model, envelope_angles: int, disturbances: Sequence[DisturbanceModel | None] = ()
+             ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """The cluster datasets (``pipelines.results_file.VARS`` keys: the CMG and point tables, ``operating``,
+    ``total``, ``traditional``, ``angle_sweep``, ``envelope``, ``harmonics``) and wall times (s) of the CMGs of
+    ``model`` on its structure, which has response points; ``envelope_angles`` G: the grid ``0, 360/G, ...`` deg
+    of every CMG (the caller has checked its memory, `estimate`); ``disturbances`` [N] (or empty): each CMG's
+    wheel disturbance, None for its parameters' imbalance: every harmonic line of every CMG at the operating
+    configuration (`analysis.harmonics`)."""
     t: dict[str, float] = {}
     structure = model.structure
     cm = model.sources
@@ -46,19 +47,7 @@ def assemble(model: Model, envelope_angles: int, transfers: bool = False, sweep_
     theta0 = model.operating_theta()
     grid = np.arange(G) * (2 * math.pi / G)
     L = len(lines)
-    d: dict[str, np.ndarray] = {
-        "cmg/name": np.array(model.names), "cmg/mount": np.array([c.mount for c in cm]),
-        "cmg/speed_rpm": np.array([c.params.speed_rpm for c in cm]),
-        "cmg/phase_deg": np.rad2deg([c.phase_rad for c in cm]),
-        "cmg/gimbal_angle_deg": np.rad2deg(theta0), "cmg/R0": np.array([c.R0 for c in cm]),
-        "cmg/gimbal_axis": np.array([c.gimbal_axis for c in cm]),
-        "cmg/line": np.array([next(k for k, (_, s) in enumerate(lines) if i in s) for i in range(N)]),
-        "response_point/name": np.array(structure.point_names),
-        "response_point/position": structure.point_positions,
-        "response_point/kind": np.array(structure.point_kinds),
-        "lines/frequency_hz": np.array([w / (2 * math.pi) for w, _ in lines]),
-        "lines/speed_rpm": np.array([w * 30 / math.pi for w, _ in lines]),
-    }
+    d: dict[str, np.ndarray] = {**cmg_table(model), **point_table(model)}
     load = np.zeros((N, N, 6), complex)
     disp = np.zeros((N, P, 6), complex)
     trad = np.zeros((N, P, 6), complex)
@@ -100,24 +89,6 @@ def assemble(model: Model, envelope_angles: int, transfers: bool = False, sweep_
         env_worst[li] = env.worst.max(axis=0)
         env_pct[li] = np.moveaxis(np.percentile(env.given, PERCENTILES, axis=0), 0, -1)
         t["envelope"] += time.perf_counter() - t0
-    if transfers:
-        t0 = time.perf_counter()
-        tr = analysis.transfer_functions(model, theta0[None])
-        d.update({"transfer/frequency_hz": structure.frequency_hz, "flexible/load_transfer": tr.mount_load[0],
-                  "flexible/accel_transfer": tr.mount_accel[0],
-                  "flexible/point_accel_transfer": -(2 * np.pi * structure.frequency_hz)[:, None, None, None, None] ** 2
-                  * tr.point_disp[0], "rigid/load_transfer": tr.rigid_load[0]})
-        t["transfers"] = time.perf_counter() - t0
-    if sweep_rpm is not None and len(sweep_rpm):
-        t0 = time.perf_counter()
-        sw, _ = analysis.speed_sweep(model, theta0[None], sweep_rpm)
-        w2 = (np.asarray(sweep_rpm, dtype=float) * np.pi / 30)[:, None, None, None] ** 2
-        d.update({"speed_sweep/rpm": np.asarray(sweep_rpm, dtype=float),
-                  "speed_sweep/flexible_load": np.moveaxis(sw.mount_load[0, :, :, :, :, 0], -1, 1),
-                  "speed_sweep/flexible_accel": np.moveaxis(sw.mount_accel[0, :, :, :, :, 0], -1, 1),
-                  "speed_sweep/point_accel": -w2 * np.moveaxis(sw.point_disp[0, :, :, :, :, 0], -1, 1),
-                  "speed_sweep/rigid_load": sw.rigid_load[0, :, :, :, 0]})
-        t["speed_sweep"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     d.update(operating_harmonics(model, disturbances))
     t["harmonics"] = time.perf_counter() - t0
@@ -137,9 +108,10 @@ def assemble(model: Model, envelope_angles: int, transfers: bool = False, sweep_
     return d, t
 
 
-def estimate(model: Model, n_angles: int, plate_bytes: int, n_speeds: int = 0) -> resources.Estimate:
+def estimate(model: Model, n_angles: int, plate_bytes: int, n_speeds: int = 0, n_grid: int = 1) -> resources.Estimate:
     """Peak memory of each step of a cluster run, from sizes known before anything is computed (the envelope
-    grid included, so that a grid that does not fit is refused before it is allocated)."""
+    grid included, so that a grid that does not fit is refused before it is allocated); ``n_grid`` T: the
+    configurations of the gimbal-angle grid (``--angles``) of the transfers, the speed sweep and the modes."""
     N, P = model.n, model.structure.n_points
     L = len(model.speed_lines())
     n_conf = float(n_angles) ** N
@@ -152,10 +124,12 @@ def estimate(model: Model, n_angles: int, plate_bytes: int, n_speeds: int = 0) -
     est.add(f"envelope (envelope_angles = {n_angles}: {n_angles}^{N} = {int(n_conf):,} gimbal configurations)",
             read + env, 3e-5 * n_conf * L)
     F = model.structure.frequency_hz.size
-    kept_tf = 16.0 * F * (2 * 36 * N * N + 36 * P * N + 36 * N)  # mount loads, accelerations, points, rigid
-    kept_s = 16.0 * n_speeds * (2 * 6 * N * N + 6 * P * N + 6 * N)
-    est.add("transfer functions", read + kept_tf + working_bytes(N, 1, F, 6, P), 2e-6 * F * N * N)
-    est.add("speed sweep", read + kept_tf + kept_s + working_bytes(N, 1, n_speeds, 1, P))
+    T = n_grid
+    kept_tf = 16.0 * T * F * (2 * 36 * N * N + 36 * P * N + 36 * N)  # mount loads, accelerations, points, rigid
+    kept_s = 16.0 * T * n_speeds * (2 * 6 * N * N + 6 * P * N + 6 * N)
+    est.add("transfer functions", read + kept_tf + working_bytes(N, T, F, 6, P), 2e-6 * T * F * N * N)
+    est.add("speed sweep", read + kept_tf + kept_s + working_bytes(N, T, n_speeds, 1, P))
+    est.add("coupled modes", read + kept_tf + kept_s + 320e3 * N * N * T)
     kept = n_conf * (L * P * 6 * 8 + N * 8) + kept_tf + kept_s
     est.add("write results", read + 3.0 * kept)
     est.output_bytes = int(kept + 1e6)

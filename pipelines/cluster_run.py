@@ -2,10 +2,12 @@
 
 Reads the cluster file (``pipelines.cluster_config``) and the plate file (``--plate``,
 else the cluster file's ``plate``, else ``out/plate.h5``), couples all CMGs and the
-plate at the 1x line of every wheel speed, and writes ``<out>/results.h5`` (schema
-``cmgplate.cluster_results``), ``<out>/cluster_jitter.csv``, ``<out>/cluster_harmonics.csv`` (every harmonic
+plate at the 1x line of every wheel speed, and writes ``<out>/results.h5`` (the one layout of every coupled
+run, ``pipelines.results_file``), ``<out>/cluster_jitter.csv``, ``<out>/cluster_harmonics.csv`` (every harmonic
 line of every CMG's ``disturbance`` at the operating configuration) and the figures; the datasets come from
-`analysis.jitter` (the command only parses, checks, publishes and prints).
+`analysis.jitter` and `analysis.grid` (the command only parses, checks, publishes and prints).
+``--angles`` are gimbal-angle offsets added to every CMG's operating angle (default ``0``: the operating
+configuration) for the fundamentals, the transfers, the speed sweep and the coupled modes.
 """
 
 from __future__ import annotations
@@ -15,19 +17,20 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis import jitter
+from analysis import grid, jitter
+from analysis import run
 from analysis.envelope import memory_bytes
 from analysis.model import Model
 from analysis.structure import Structure
 from common import resources
-from common.cli import exit_bad_input
+from common.cli import exit_bad_input, parse_angles
 from common.outputs import OutputSet, fault_point
 from common.plotting import FigureWriter
 from fem.plate_file import PlateFileError
 
 from . import cluster_report as report
 from .cluster_config import Cluster, ClusterError, load_cluster
-from .cluster_file import ClusterResults, write_cluster_results
+from .results_file import CoupleResults, write_results
 
 DEFAULT_PLATE = Path("out/plate.h5")
 
@@ -48,14 +51,33 @@ def check_envelope_memory(n_cmgs: int, n_angles: int, n_points: int, n_lines: in
 
 
 def analyse(cluster: Cluster, plate, memory_limit: int | None = None, transfers: bool = False,
-            sweep_rpm: np.ndarray | None = None) -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """Every dataset of the results file (``cluster_file.VARS``) and wall times (s): `analysis.jitter.assemble`
-    for the cluster's CMGs on ``plate`` (a `analysis.structure.Structure` or a ``fem.plate_file.PlateData``),
-    after the checks (mounts, response points, the envelope grid's memory against ``memory_limit``)."""
+            sweep_rpm: np.ndarray | None = None, angles_deg=(0.0,), modes: bool = False
+            ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Every dataset of the results file (``results_file.VARS``) and wall times (s) for the cluster's CMGs on
+    ``plate`` (a `analysis.structure.Structure` or a ``fem.plate_file.PlateData``), after the checks (mounts,
+    response points, the envelope grid's memory against ``memory_limit``): `analysis.jitter.assemble`, and the
+    fundamentals over the gimbal-angle grid ``angles_deg`` [T] (offsets from the operating angles, deg) with
+    ``transfers`` (over the plate's frequency grid), ``sweep_rpm`` [S] (the 1x order sweep) and ``modes``
+    (the coupled modes) if asked (`analysis.grid`)."""
     structure = plate if isinstance(plate, Structure) else Structure.from_plate(plate)
     model = checked_model(cluster, structure)
     check_envelope_memory(model.n, cluster.envelope_angles, structure.n_points, len(model.speed_lines()), memory_limit)
-    return jitter.assemble(model, cluster.envelope_angles, transfers, sweep_rpm, cluster.disturbances)
+    d, t = jitter.assemble(model, cluster.envelope_angles, cluster.disturbances)
+    offsets = np.atleast_1d(np.asarray(angles_deg, dtype=float))
+    theta = run.configurations(model, offsets)
+    steps = [("fundamentals", grid.fundamentals)]
+    if transfers:
+        steps.append(("transfers", grid.transfers))
+    if sweep_rpm is not None and len(sweep_rpm):
+        steps.append(("speed_sweep", lambda m, th: grid.speed_sweep(m, th, sweep_rpm)))
+    if modes:
+        steps.append(("coupled_modes", grid.coupled_modes))
+    d["gimbal_angle_deg"] = offsets
+    for name, step in steps:
+        t0 = time.perf_counter()
+        d.update(step(model, theta))
+        t[name] = time.perf_counter() - t0
+    return d, t
 
 
 def cluster_model(args) -> tuple[Cluster, Model, Path]:
@@ -138,15 +160,20 @@ def run_cluster(args) -> int:
                 from . import pointing as pointing_budget  # [[payload]] / [[requirement]] of the cluster file
                 payloads = pointing_budget.from_cluster_text(cluster.source_toml, list(model.structure.point_names))
                 rpm = parse_sweep(args.sweep)
-                est = jitter.estimate(model, cluster.envelope_angles, plate_path.stat().st_size, len(rpm))
+                angles = parse_angles(args.angles if args.angles is not None else "0")
+                est = jitter.estimate(model, cluster.envelope_angles, plate_path.stat().st_size, len(rpm), len(angles))
                 knobs = {k: "use fewer envelope_angles in the cluster file" for k in est.steps}
                 knobs["speed sweep"] = "use fewer sweep speeds (--sweep start:stop:step with a larger step)"
-                knobs["transfer functions"] = "use a plate file with fewer frequencies (frequency.step_hz)"
+                knobs["transfer functions"] = ("use fewer --angles or a plate file with fewer frequencies "
+                                               "(frequency.step_hz)")
+                knobs["speed sweep"] += " or fewer --angles"
+                knobs["coupled modes"] = "use fewer --angles"
                 resources.check(est, knobs)
                 oset.prepare(est.output_bytes)
                 if not args.no_plots:
                     figures = FigureWriter()  # after the inputs are checked: a bad input costs no start-up
-                d, timings = analyse(cluster, model.structure, transfers=True, sweep_rpm=rpm)
+                d, timings = analyse(cluster, model.structure, transfers=True, sweep_rpm=rpm, angles_deg=angles,
+                                     modes=True)
                 fault_point("computed")
                 st = model.structure
                 attrs = {"cluster_toml": cluster.source_toml, "cluster_file": str(Path(args.cluster).resolve()),
@@ -156,7 +183,7 @@ def run_cluster(args) -> int:
                 if figures is not None:
                     for func, fargs in report.figure_jobs(oset, d, plate_path):
                         figures.submit(func, *fargs)
-                write_cluster_results(oset / "results.h5", ClusterResults(d, attrs))
+                write_results(oset / "results.h5", CoupleResults(d, attrs))
                 report.write_csv(oset / "cluster_jitter.csv", table)
                 report.write_csv(oset / "cluster_harmonics.csv", harmonic_rows(d))
                 budget = None if payloads is None else pointing_budget.compute(d, *payloads, plate_path)

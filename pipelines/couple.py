@@ -39,10 +39,9 @@ import numpy as np
 from tqdm import tqdm
 
 import cmg
+from analysis import grid
 from analysis import run as analysis
-from analysis.metrics import power_into_structure
 from analysis.model import Model
-from analysis.modes import coupled_modes
 from analysis.sources import single_cmg
 from analysis.structure import Structure
 from common import resources
@@ -52,7 +51,6 @@ from common.plotting import FigureWriter
 from common.quantities import ACCEL_LABELS, ACCEL_UNITS, GIMBAL_INPUT_LABELS, LOAD_LABELS, LOAD_UNITS
 from fem.plate_file import PlateFileError
 
-from . import couple_points as points
 from . import couple_report as report
 from . import estimate
 from . import uff
@@ -60,6 +58,7 @@ from .results_file import COMPRESSIONS, DEFAULT_COMPRESSION, CoupleResults, writ
 
 DEFAULT_PLATE = Path("out/plate.h5")
 DEFAULT_OUT = Path("out")
+DEFAULT_ANGLES = "0:360:30"
 PROG = "python -m pipelines.couple"
 
 __all__ = ["main", "run", "write_outputs", "parse_args", "single_model"]
@@ -84,8 +83,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cmg", type=Path, help="CMG parameter TOML file (keys as in cmg/defaults.toml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a CMG parameter, e.g. --set speed_rpm=8000 --set imbalance.static=2e-5")
-    p.add_argument("--angles", default="0:360:30",
-                   help="gimbal angles in deg: 'start:stop:step' (stop excluded) or a comma list (default 0:360:30)")
+    p.add_argument("--angles", default=None,
+                   help="gimbal angles in deg: 'start:stop:step' (stop excluded) or a comma list (default 0:360:30); "
+                        "with --cluster: offsets added to every CMG's operating angle (default 0: the operating "
+                        "configuration)")
     p.add_argument("--sweep", default="0:10000:10",
                    help="1x-order speed sweep in rpm, 'start:stop:step' (stop included; 0 rpm skipped), default 0:10000:10")
     p.add_argument("--plot-angle", type=float, default=0.0,
@@ -198,7 +199,7 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
     t0 = time.perf_counter()
     resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
     params = load_params(args)
-    theta_deg = parse_angles(args.angles)
+    theta_deg = parse_angles(args.angles if args.angles is not None else DEFAULT_ANGLES)
     rpm = parse_sweep(args.sweep)
     plot_index(theta_deg, args.plot_angle)
     model = single_model(args, params)
@@ -228,12 +229,12 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
         "command_line": args.command_line,
         "mount": src.mount,
         **iso_attrs,
-        "R0": str(np.round(src.R0, 15).tolist()),
         "zero_hz": ("0 Hz excluded from frequency_hz: the free flywheel spin axis has no static receptance"
                     if plate.has_zero_hz else "the plate grid has no 0 Hz point"),
     }
-    datasets: dict[str, np.ndarray] = points.point_table(plate) if plate.n_points else {}
-    res = CoupleResults(theta_deg, float(params.speed_rpm), freq, datasets, attrs)  # filled step by step
+    datasets: dict[str, np.ndarray] = {"gimbal_angle_deg": theta_deg, **grid.cmg_table(model),
+                                       **(grid.point_table(model) if plate.n_points else {})}
+    res = CoupleResults(datasets, attrs)  # filled step by step
     # the cheap steps first, the largest figure's (the speed sweep) first: their figures render while the
     # transfer functions are computed
     steps = ["speed sweep", "fundamental", "transfer functions"] + (["coupled modes"] if plate.fe is not None else [])
@@ -252,49 +253,21 @@ def run(args: argparse.Namespace, ready=None, partial=None) -> tuple[CoupleResul
 
     bar.set_postfix_str(steps[0])
     t0 = time.perf_counter()
-    sweep, _ = analysis.speed_sweep(model, theta, rpm)
-    datasets.update({"speed_sweep/rpm": rpm, "speed_sweep/flexible_load": sweep.mount_load[:, :, 0, :, 0, 0],
-                     "speed_sweep/rigid_load": sweep.rigid_load[:, :, 0, :, 0],
-                     "speed_sweep/flexible_accel": sweep.mount_accel[:, :, 0, :, 0, 0]})
-    if plate.n_points:
-        datasets.update(points.sweep_points(sweep, rpm))
+    datasets.update(grid.speed_sweep(model, theta, rpm))
     t0 = done("speed_sweep", t0)
-
-    (line,) = analysis.lines(model, theta)
-    op = analysis.operating_responses(model, [line])
-    flex_load, rigid_load, flex_acc = op["mount_load"][:, 0, 0], op["rigid_load"][:, 0], op["mount_accel"][:, 0, 0]
-    H_line = np.broadcast_to(line.H[0], (len(theta),) + line.H.shape[1:])
-    trad_acc = -(W**2) * analysis.traditional(rigid_load[:, None], H_line, 1)[0][:, 0, :, 0]
-    datasets.update({
-        "flexible/reaction_load_fundamental": flex_load,
-        "rigid/reaction_load_fundamental": rigid_load,
-        "flexible/mount_accel_fundamental": flex_acc,
-        "traditional/mount_accel_fundamental": trad_acc,
-        "flexible/power_into_plate": power_into_structure(flex_load, flex_acc, 2 * np.pi * line.frequency_hz),
-    })
-    if plate.n_points:
-        datasets.update(points.fundamental_points(line))
+    datasets.update(grid.fundamentals(model, theta))
     t0 = done("fundamental", t0)
-
-    tr = analysis.transfer_functions(model, theta)
-    datasets.update({"flexible/load_transfer": tr.mount_load[:, :, 0, :, 0],
-                     "flexible/accel_transfer": tr.mount_accel[:, :, 0, :, 0],
-                     "rigid/load_transfer": tr.rigid_load[:, :, 0]})
-    if plate.n_points:
-        datasets.update(points.transfer_points(tr, freq))
+    datasets.update(grid.transfers(model, theta))
     t0 = done("transfers", t0)
-
     if plate.fe is not None:
-        modes = coupled_modes(model.sources, model.mounts, theta, plate.fe, f_max_hz=float(freq[-1]),
-                              isolators=model.isolators)
-        datasets["flexible/natural_frequency_hz"] = modes.natural_frequency_hz
-        datasets["flexible/damping_ratio"] = modes.damping_ratio
+        datasets.update(grid.coupled_modes(model, theta))
         done("coupled_modes", t0)
     bar.close()
 
+    flex_load, rigid_load = res.one("flexible/reaction_load_fundamental"), res.one("rigid/reaction_load_fundamental")
+    flex_acc, trad_acc = res.one("flexible/mount_accel_fundamental"), res.one("traditional/mount_accel_fundamental")
     tables = {"table5": report.table5(flex_load, rigid_load), "traditional": report.traditional_errors(flex_acc, trad_acc),
-              "points": (report.point_table(datasets, theta_deg, plot_index(theta_deg, args.plot_angle))
-                         if plate.n_points else None),
+              "points": (report.point_table(res, plot_index(theta_deg, args.plot_angle)) if plate.n_points else None),
               "notes": plate.notes, "has_zero_hz": plate.has_zero_hz, "memory_estimate": est.summary()}
     return res, t, tables
 
@@ -304,16 +277,16 @@ FRAMES = "response: plate axes at the mount point; reference: flywheel COM, gimb
 
 def uff_families(res: CoupleResults, k: int) -> dict[str, list[str]]:
     """UFF 58 records per transfer family at angle index ``k``: file stem -> records."""
-    d, th = res.datasets, res.gimbal_angle_deg[k]
+    th = res.gimbal_angle_deg[k]
     inputs = list(GIMBAL_INPUT_LABELS)
     common_ = dict(reference=("flywheel", uff.NODES["flywheel"]), den_spec=13, input_names=inputs,
                    frames=f"{FRAMES} at gimbal angle {th:g} deg")
     fams = {
-        "flexible_load": (d["flexible/load_transfer"][k], ("mount", uff.NODES["mount"]), 9, 1, LOAD_LABELS,
+        "flexible_load": (res.one("flexible/load_transfer")[k], ("mount", uff.NODES["mount"]), 9, 1, LOAD_LABELS,
                           "load by the CMG on the flexible plate per unit flywheel load"),
-        "flexible_accel": (d["flexible/accel_transfer"][k], ("mount", uff.NODES["mount"]), 12, 2, ACCEL_LABELS,
+        "flexible_accel": (res.one("flexible/accel_transfer")[k], ("mount", uff.NODES["mount"]), 12, 2, ACCEL_LABELS,
                            "mount acceleration on the flexible plate per unit flywheel load"),
-        "rigid_load": (d["rigid/load_transfer"][k], ("rigid_base", uff.NODES["rigid_base"]), 9, 3, LOAD_LABELS,
+        "rigid_load": (res.one("rigid/load_transfer")[k], ("rigid_base", uff.NODES["rigid_base"]), 9, 3, LOAD_LABELS,
                        "load by the CMG on the rigid base per unit flywheel load"),
     }
     return {
@@ -333,26 +306,28 @@ def figure_jobs(res: CoupleResults, out: Path, k: int) -> list[tuple]:
     if "speed_sweep/flexible_load" in d:
         jobs.append((report.plot_speed_sweep, (
             out / f"speed_sweep_theta{th[k]:g}.png", d["speed_sweep/rpm"],
-            {"flexible plate": d["speed_sweep/flexible_load"][k], "rigid base": d["speed_sweep/rigid_load"][k]},
-            {"flexible plate": d["speed_sweep/flexible_accel"][k]},
+            {"flexible plate": res.one("speed_sweep/flexible_load")[k], "rigid base": res.one("speed_sweep/rigid_load")[k]},
+            {"flexible plate": res.one("speed_sweep/flexible_accel")[k]},
             f"1x order sweep at gimbal angle {th[k]:g} deg: reaction loads and mount acceleration", res.spin_speed_rpm)))
     if "flexible/reaction_load_fundamental" in d:
         jobs.append((report.plot_versus_angle, (
             out / "fig15_reaction_loads.png", th,
-            {"flexible plate": d["flexible/reaction_load_fundamental"], "rigid base": d["rigid/reaction_load_fundamental"]},
+            {"flexible plate": res.one("flexible/reaction_load_fundamental"),
+             "rigid base": res.one("rigid/reaction_load_fundamental")},
             LOAD_LABELS, LOAD_UNITS,
             f"Reaction loads at the {res.spin_speed_rpm / 60:g} Hz fundamental vs gimbal angle (Fig. 15)")))
         jobs.append((report.plot_versus_angle, (
             out / "mount_accel_vs_angle.png", th,
-            {"coupled (DSM)": d["flexible/mount_accel_fundamental"], "traditional": d["traditional/mount_accel_fundamental"]},
+            {"coupled (DSM)": res.one("flexible/mount_accel_fundamental"),
+             "traditional": res.one("traditional/mount_accel_fundamental")},
             ACCEL_LABELS, ACCEL_UNITS,
             "Mount acceleration at the fundamental: coupled vs traditional (rigid-base loads on the bare plate)")))
     if "flexible/load_transfer" in d:
         for name, key, labels, units in (("load", "load_transfer", LOAD_LABELS, LOAD_UNITS),
                                          ("accel", "accel_transfer", ACCEL_LABELS, ACCEL_UNITS)):
-            curves = {"flexible plate": d[f"flexible/{key}"][k][:, :, 0]}
+            curves = {"flexible plate": res.one(f"flexible/{key}")[k][:, :, 0]}
             if name == "load":
-                curves["rigid base"] = d["rigid/load_transfer"][k][:, :, 0]
+                curves["rigid base"] = res.one("rigid/load_transfer")[k][:, :, 0]
             jobs.append((report.plot_transfers, (
                 out / f"{name}_transfer_theta{th[k]:g}.png", res.frequency_hz, curves, labels, units,
                 f"{name} transfer functions at gimbal angle {th[k]:g} deg (input: unit Fx at the flywheel COM, frame g)",
@@ -481,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
         fn, zr = res.datasets["flexible/natural_frequency_hz"], res.datasets["flexible/damping_ratio"]
         print(f"\ncoupled CMG-plate modes at {res.spin_speed_rpm:g} rpm, gimbal angle {res.gimbal_angle_deg[k]:g} deg: "
               + ", ".join(f"{f:.2f} Hz (zeta {z:.1e})" for f, z in zip(fn[k], zr[k]) if np.isfinite(f)))
-    p = res.datasets["flexible/power_into_plate"]
+    p = res.datasets["flexible/power_into_plate"][:, 0]
     print(f"\npower into the plate at the fundamental: {p.min():.3e} .. {p.max():.3e} W"
           + (" (all >= 0)" if p.min() >= 0 else " (NEGATIVE somewhere: the plate FRF is not passive)"))
     print(f"{len(res.gimbal_angle_deg)} angles x {len(res.frequency_hz)} frequencies"

@@ -55,18 +55,21 @@ def traditional_errors(coupled: np.ndarray, traditional: np.ndarray) -> list[dic
     ]
 
 
-def point_table(datasets: dict[str, np.ndarray], theta_deg: np.ndarray, k: int) -> list[dict]:
-    """Per response point at the fundamental: kind, translational acceleration ``|a| = sqrt(sum |a_k|^2)``
-    (m/s^2) and pointing jitter ``|theta|`` (urad) at the plot angle (index ``k``), the largest ``|theta|``
-    over the gimbal angles ``theta_deg`` [T] and its angle."""
-    amp = datasets["flexible/point_amplitude_fundamental"]  # [T, P, 6]
-    jit = datasets["flexible/pointing_jitter_fundamental"]  # [T, P]
+def point_table(res, k: int) -> list[dict]:
+    """Per response point of a one-CMG run (``res`` a `pipelines.results_file.CoupleResults`) at the fundamental:
+    kind, translational acceleration ``|a| = sqrt(sum |a_k|^2)`` (m/s^2), pointing jitter ``|theta|`` (urad) at the
+    plot angle (index ``k``) coupled and by the traditional estimate (rigid-base loads on the bare plate), the
+    largest coupled ``|theta|`` over the gimbal angles and its angle."""
+    amp = res.one("flexible/point_amplitude_fundamental")  # [T, P, 6]
+    jit = res.one("flexible/pointing_jitter_fundamental")  # [T, P]
+    trad = res.one("traditional/pointing_jitter_fundamental")  # [T, P]
     acc = np.sqrt(np.sum(amp[..., :3] ** 2, axis=-1))
     worst = np.argmax(jit, axis=0)
+    d = res.datasets
     return [{"point": str(name), "kind": str(kind), "|a| [m/s^2]": float(acc[k, p]),
-             "|theta| [urad]": float(1e6 * jit[k, p]), "max |theta| [urad]": float(1e6 * jit[worst[p], p]),
-             "at angle [deg]": float(theta_deg[worst[p]])}
-            for p, (name, kind) in enumerate(zip(datasets["response_point/name"], datasets["response_point/kind"]))]
+             "|theta| [urad]": float(1e6 * jit[k, p]), "traditional |theta| [urad]": float(1e6 * trad[k, p]),
+             "max |theta| [urad]": float(1e6 * jit[worst[p], p]), "at angle [deg]": float(res.gimbal_angle_deg[worst[p]])}
+            for p, (name, kind) in enumerate(zip(d["response_point/name"], d["response_point/kind"]))]
 
 
 def format_table(rows: list[dict], title: str) -> str:

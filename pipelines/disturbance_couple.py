@@ -36,14 +36,14 @@ def couple_disturbance(args, oset, model=None) -> tuple[list[Path], str]:
     from common.cli import parse_angles
 
     from . import disturbance_report as rep
-    from .couple import load_params, parse_sweep, plot_index
+    from .couple import DEFAULT_ANGLES, load_params, parse_sweep, plot_index
     from .disturbance import _plate
     from .disturbance_analysis import run_disturbance
     from .disturbance_outputs import disturbance_summary, write_disturbance_outputs
 
     model = model or check_disturbance(args)
     params = load_params(args)
-    theta_deg = parse_angles(args.angles)
+    theta_deg = parse_angles(args.angles if args.angles is not None else DEFAULT_ANGLES)
     k = plot_index(theta_deg, args.plot_angle)
     rpm = parse_sweep(args.sweep)
     rpm = rpm[rpm <= params.speed_rpm * (1 + 1e-12)]

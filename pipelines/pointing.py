@@ -29,7 +29,7 @@ from common.files import read_toml
 from common.outputs import OutputSet, check_member, guarded_main
 from fem.plate_file import read_plate
 from pipelines import pointing_modes
-from pipelines.cluster_file import read_cluster_results
+from pipelines.results_file import read_results
 from pointing import budget, report
 from pointing.payload import Payload, PayloadError, parse_payloads
 from pointing.spectra import Tones
@@ -52,6 +52,23 @@ def payload_tones(d: dict, payload: Payload) -> Tones:
         src, h = d["cmg/name"], np.ones(f.size)
     q = disp[:, idx, :].reshape(disp.shape[0], -1)  # [K, 6P]
     return Tones(f, q @ payload.S.T, [str(s) for s in src], h)
+
+
+def operating_view(d: dict, path) -> dict:
+    """The datasets of a results file with its operating point (``operating/*``): a cluster run's own, or those of
+    a single-CMG run's gimbal angle 0 (its operating angle) from the fundamentals over the grid."""
+    if "operating/point_disp" in d:
+        return d
+    if "flexible/point_disp_fundamental" not in d:
+        raise ValueError(f"'{path}' has no response-point results (operating/point_disp or "
+                         "flexible/point_disp_fundamental): its plate file has no response points")
+    k = np.flatnonzero(np.isclose(np.asarray(d["gimbal_angle_deg"], dtype=float) % 360.0, 0.0))
+    if not k.size:
+        raise ValueError(f"'{path}': gimbal angle 0 (the operating configuration) is not among its --angles; rerun "
+                         "python -m pipelines.couple with --angles including 0")
+    k = int(k[0])
+    return {**d, "operating/point_disp": np.moveaxis(d["flexible/point_disp_fundamental"][k], -1, 0),
+            "operating/mount_load": np.moveaxis(d["flexible/reaction_load_fundamental"][k], -1, 0)}
 
 
 def tone_view(d: dict) -> dict:
@@ -216,10 +233,8 @@ def main(argv=None) -> int:
         if not args.results.is_file():
             raise FileNotFoundError(f"results file '{args.results}' not found")
         check_member(args.results)
-        res = read_cluster_results(args.results)
-        d = res.datasets
-        if "operating/point_disp" not in d:
-            raise ValueError(f"'{args.results}' has no response-point results (operating/point_disp)")
+        res = read_results(args.results)
+        d = operating_view(res.datasets, args.results)
         if args.payloads is not None:
             doc, where = read_toml(args.payloads, "payloads file", ValueError)[0], str(args.payloads)
         else:

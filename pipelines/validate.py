@@ -229,9 +229,9 @@ def run(args: argparse.Namespace, ready=None) -> tuple[ValidationResults, dict[s
     theta_deg = np.asarray(res.gimbal_angle_deg, dtype=float)[idx]
     d = res.datasets
     dsm = {
-        "flexible/reaction_load": d["flexible/reaction_load_fundamental"][idx],
-        "flexible/mount_accel": d["flexible/mount_accel_fundamental"][idx],
-        "rigid/reaction_load": d["rigid/reaction_load_fundamental"][idx],
+        "flexible/reaction_load": res.one("flexible/reaction_load_fundamental")[idx],
+        "flexible/mount_accel": res.one("flexible/mount_accel_fundamental")[idx],
+        "rigid/reaction_load": res.one("rigid/reaction_load_fundamental")[idx],
     }
     w = params.spin_rad_s
     se = plate_superelement(plate, w)

@@ -10,7 +10,7 @@ import pytest
 from fem.plate_file import read_plate
 from pipelines import couple
 from pipelines.cluster_config import load_cluster
-from pipelines.cluster_file import SCHEMA, read_cluster_results
+from pipelines.results_file import SCHEMA, read_results
 
 from _cluster_plate import cluster_plate
 from test_cluster_coupling import direct_response, imbalance_force, model_of
@@ -49,7 +49,7 @@ def test_cli_end_to_end_two_lines(tmp_path, plate_path):
     with h5py.File(out / "results.h5") as h:
         assert h.attrs["schema"] == SCHEMA
         assert all("units" in h[k].attrs for k in ("total/point_amplitude", "envelope/max"))
-    d = read_cluster_results(out / "results.h5").datasets
+    d = read_results(out / "results.h5").datasets
     np.testing.assert_allclose(d["lines/speed_rpm"], [5400.0, 6000.0])
     assert d["envelope/amplitude"].shape == (2, 4**4, 3, 6)
     assert list(d["cmg/line"]) == [1, 1, 1, 0]
@@ -218,29 +218,28 @@ def test_unusable_out_is_refused_before_the_computation(tmp_path, plate_path, ca
 
 
 def test_one_cmg_cluster_equals_the_single_couple_on_every_common_dataset(tmp_path, plate_path):
-    """``couple --cluster`` with one upright CMG on m2 and ``couple --mount m2 --angles 0``: the same results
-    (transfers over the grid, speed sweep, fundamental loads and accelerations) to 1e-12."""
-    from pipelines.cluster_file import read_cluster_results
-    from pipelines.results_file import read_results
-
+    """``couple --cluster`` with one upright CMG on m2 and ``couple --mount m2``, both over the gimbal angles 0 and 90
+    deg: every dataset the two files have in common (transfers over the grid, speed sweep, fundamentals, point
+    motion, traditional estimates, coupled modes, the CMG table) equal to 1e-12; the cluster's operating point
+    equals the fundamentals at gimbal angle 0."""
     f = tmp_path / "one.toml"
     f.write_text(cluster_toml([{"name": "cmg", "mount": "m2", "speed_rpm": 6000.0, "phase_deg": 0.0}],
                               envelope_angles=4, plate=str(plate_path)))
-    sweep = ["--sweep", "500:9000:500"]
-    assert couple.main(["--cluster", str(f), "--out", str(tmp_path / "c"), "--quiet", "--no-plots", *sweep]) == 0
-    assert couple.main(["--plate", str(plate_path), "--mount", "m2", "--angles", "0", "--out", str(tmp_path / "s"),
-                        "--quiet", "--no-plots", *sweep]) == 0
-    c = read_cluster_results(tmp_path / "c" / "results.h5").datasets
+    grid = ["--sweep", "500:9000:500", "--angles", "0,90"]
+    assert couple.main(["--cluster", str(f), "--out", str(tmp_path / "c"), "--quiet", "--no-plots", *grid]) == 0
+    assert couple.main(["--plate", str(plate_path), "--mount", "m2", "--out", str(tmp_path / "s"),
+                        "--quiet", "--no-plots", *grid]) == 0
+    c = read_results(tmp_path / "c" / "results.h5").datasets
     s = read_results(tmp_path / "s" / "results.h5").datasets
-    pairs = {"flexible/load_transfer": c["flexible/load_transfer"][:, 0, :, 0],
-             "flexible/accel_transfer": c["flexible/accel_transfer"][:, 0, :, 0],
-             "rigid/load_transfer": c["rigid/load_transfer"][:, 0],
-             "speed_sweep/flexible_load": c["speed_sweep/flexible_load"][:, 0, 0],
-             "speed_sweep/flexible_accel": c["speed_sweep/flexible_accel"][:, 0, 0],
-             "speed_sweep/rigid_load": c["speed_sweep/rigid_load"][:, 0],
-             "flexible/reaction_load_fundamental": c["operating/mount_load"][0, 0]}
-    for name, a in pairs.items():
-        b = s[name][0]
+    common = sorted(set(c) & set(s))
+    assert len(common) >= 30 and "flexible/natural_frequency_hz" in common and "flexible/point_accel_transfer" in common
+    for name in common:
+        a, b = c[name], s[name]
         assert a.shape == b.shape, name
-        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max(), name
+        if b.dtype.kind in "USO":
+            assert np.array_equal(a, b), name
+        else:
+            assert np.nanmax(np.abs(a - b)) <= 1e-12 * max(np.nanmax(np.abs(b)), 1e-300), name
+    assert np.abs(c["operating/mount_load"] - np.moveaxis(s["flexible/reaction_load_fundamental"][0], -1, 0)).max() \
+        <= 1e-12 * np.abs(c["operating/mount_load"]).max()
     np.testing.assert_array_equal(c["speed_sweep/rpm"], s["speed_sweep/rpm"])

@@ -11,7 +11,7 @@ import cmg
 from fem.plate_file import read_plate
 from pipelines import couple
 from pipelines.cluster_config import ClusterError, load_cluster
-from pipelines.cluster_file import SCHEMA_VERSION, read_cluster_results
+from pipelines.results_file import SCHEMA_VERSION, read_results
 from pipelines.cluster_run import analyse
 
 from _cluster_plate import cluster_plate
@@ -121,8 +121,8 @@ def test_cli_writes_the_harmonic_lines(tmp_path, plate):
     f = _cluster(tmp_path, "c.toml", ["harm.toml", ""])
     out = tmp_path / "out"
     assert couple.main(["--cluster", str(f), "--plate", str(plate[0]), "--out", str(out), "--quiet", "--no-plots"]) == 0
-    res = read_cluster_results(out / "results.h5")
-    assert int(res.attrs["schema_version"]) == SCHEMA_VERSION == 3
+    res = read_results(out / "results.h5")
+    assert int(res.attrs["schema_version"]) == SCHEMA_VERSION == 4
     d = res.datasets
     assert list(d["harmonics/source"]) == ["cmg1"] * 5 + ["cmg2"]
     assert d["harmonics/mount_load"].shape == (6, 2, 6) and d["harmonics/point_amplitude"].shape == (6, 3, 6)

@@ -138,14 +138,16 @@ def test_pipeline_end_to_end(plate_file, tmp_path):
     with h5py.File(out / "results.h5") as f:
         T, F, S = 3, len(f["frequency"]), len(f["speed_sweep/speed"])
         assert f["frequency"][0] > 0 and S == 20
-        assert f.attrs["schema"] == "cmgplate.results" and f.attrs["spin_speed_rpm"] == 6000.0
+        assert f.attrs["schema"] == "cmgplate.results" and list(f["cmgs/speed_rpm"][()]) == [6000.0]
         assert "plate_file_sha256" in f.attrs and "cmg_parameters_toml" in f.attrs
-        shapes = {
-            "gimbal_angle": (T,), "flexible/reaction_load_fundamental": (T, 6), "rigid/reaction_load_fundamental": (T, 6),
-            "flexible/mount_accel_fundamental": (T, 6), "traditional/mount_accel_fundamental": (T, 6),
-            "flexible/load_transfer": (T, F, 6, 6), "flexible/accel_transfer": (T, F, 6, 6), "rigid/load_transfer": (T, F, 6, 6),
-            "speed_sweep/speed": (S,), "speed_sweep/flexible_load": (T, S, 6), "speed_sweep/rigid_load": (T, S, 6),
-            "speed_sweep/flexible_accel": (T, S, 6),
+        shapes = {  # one CMG: the cmg and source dimensions have length 1
+            "gimbal_angle": (T,), "cmg": (1,), "flexible/reaction_load_fundamental": (T, 1, 6, 1),
+            "rigid/reaction_load_fundamental": (T, 1, 6),
+            "flexible/mount_accel_fundamental": (T, 1, 6, 1), "traditional/mount_accel_fundamental": (T, 1, 6, 1),
+            "flexible/load_transfer": (T, F, 1, 6, 1, 6), "flexible/accel_transfer": (T, F, 1, 6, 1, 6),
+            "rigid/load_transfer": (T, F, 1, 6, 6),
+            "speed_sweep/speed": (S,), "speed_sweep/flexible_load": (T, S, 1, 6, 1),
+            "speed_sweep/rigid_load": (T, S, 1, 6), "speed_sweep/flexible_accel": (T, S, 1, 6, 1),
         }
         for name, shape in shapes.items():
             assert f[name].shape == shape, name
@@ -153,16 +155,17 @@ def test_pipeline_end_to_end(plate_file, tmp_path):
         # the fundamental equals the transfer at 100 Hz times the imbalance load (100 Hz is on the 5 Hz grid)
         k = int(np.argmin(np.abs(f["frequency"][()] - 100.0)))
         imb = cmg.imbalance_load(cmg.CMGParams.default())
-        np.testing.assert_allclose(f["flexible/load_transfer"][:, k] @ imb, f["flexible/reaction_load_fundamental"][()],
-                                   rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(f["flexible/load_transfer"][:, k, 0, :, 0] @ imb,
+                                   f["flexible/reaction_load_fundamental"][:, 0, :, 0], rtol=1e-6, atol=1e-9)
     for name in ("table5.csv", "traditional_error.csv", "fig15_reaction_loads.png", "mount_accel_vs_angle.png",
                  "load_transfer_theta0.png", "accel_transfer_theta0.png", "speed_sweep_theta0.png"):
         assert (out / name).stat().st_size > 100, name
     import pyuff
 
     with h5py.File(out / "results.h5") as f:
-        ref = {"flexible_load": f["flexible/load_transfer"][0], "flexible_accel": f["flexible/accel_transfer"][0],
-               "rigid_load": f["rigid/load_transfer"][0]}
+        ref = {"flexible_load": f["flexible/load_transfer"][0, :, 0, :, 0],
+               "flexible_accel": f["flexible/accel_transfer"][0, :, 0, :, 0],
+               "rigid_load": f["rigid/load_transfer"][0, :, 0]}
     keys = set()
     for case, (family, H) in enumerate(ref.items(), start=1):
         sets = pyuff.UFF(str(out / f"transfers_theta0_{family}.uff")).read_sets()

@@ -33,8 +33,8 @@ def test_csv_headers_carry_units_and_error_definitions(run_dir):
     assert keys[5] == "max_error [%]: 100*max|a_trad-a_coupled|/max|a_coupled|"
     # the percentages follow the stated definitions
     res = read_results(run_dir / "results.h5")
-    a_c = res.datasets["flexible/mount_accel_fundamental"]
-    a_t = res.datasets["traditional/mount_accel_fundamental"]
+    a_c = res.one("flexible/mount_accel_fundamental")
+    a_t = res.one("traditional/mount_accel_fundamental")
     mean_err = 100 * (np.abs(a_t).mean(0) / np.abs(a_c).mean(0) - 1)
     max_err = 100 * np.abs(a_t - a_c).max(0) / np.abs(a_c).max(0)
     np.testing.assert_allclose([float(r[keys[4]]) for r in rows], mean_err, rtol=1e-12)
@@ -132,6 +132,9 @@ def test_the_command_draws_in_forked_workers_and_matches_the_in_process_run(run_
     assert a.datasets.keys() == b.datasets.keys()
     for name in a.datasets:
         x, y = a.datasets[name], b.datasets[name]
+        if y.dtype.kind in "USO":
+            assert np.array_equal(x, y), name
+            continue
         assert np.nanmax(np.abs(x - y)) <= 1e-12 * np.nanmax(np.abs(y)), name
 
 
@@ -167,7 +170,7 @@ def test_gimbal_azimuth_of_one_cmg_against_the_direct_model():
     for k, th in enumerate(np.deg2rad([0.0, 70.0])):
         m = Model(model.sources, Structure.from_plate(model.structure.fe))
         _, loads = direct_response(m, [th], [W / (2 * np.pi)], imbalance_force(m, [th], 0))
-        got = res.datasets["flexible/reaction_load_fundamental"][k]
+        got = res.one("flexible/reaction_load_fundamental")[k]
         assert np.abs(got - loads[0, 0]).max() < 1e-8 * np.abs(loads).max()
     assert res.attrs["mount"] == "m2"
 

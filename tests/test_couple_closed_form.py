@@ -135,8 +135,10 @@ def test_results_file_compression_round_trip(tmp_path, compression, h5_filter):
 
     rng = np.random.default_rng(0)
     big = rng.standard_normal((2, 400, 6, 6)) + 1j * rng.standard_normal((2, 400, 6, 6))  # above the 64 kB threshold
-    res = CoupleResults(np.array([0.0, 90.0]), 6000.0, np.linspace(1, 300, 400),
-                        {"flexible/load_transfer": big, "rigid/reaction_load_fundamental": big[:, 0, :, 0]}, {})
+    big = big[:, :, None, :, None, :]  # one CMG: [T, F, cmg, load, source, input]
+    res = CoupleResults({"gimbal_angle_deg": np.array([0.0, 90.0]), "frequency_hz": np.linspace(1, 300, 400),
+                         "cmg/name": np.array(["cmg"]), "flexible/load_transfer": big,
+                         "rigid/reaction_load_fundamental": big[:, 0, :, :, 0, 0]}, {})
     path = write_results(tmp_path / "r.h5", res, compression)
     with h5py.File(path) as f:
         assert f["flexible/load_transfer"].compression == h5_filter

@@ -90,6 +90,9 @@ def test_couple_isolator_on_a_plate_frf_equals_the_fe_plate(coarse_plate_file, t
         if name in ("flexible/natural_frequency_hz", "flexible/damping_ratio"):
             assert name not in mf.datasets  # the coupled modes need the Craig-Bampton plate
             continue
+        if ref.dtype.kind in "USO" or name.startswith("cmg/"):  # the CMG table: the same CMG, names and angles
+            np.testing.assert_array_equal(mf.datasets[name], ref)
+            continue
         assert np.abs(mf.datasets[name] - ref).max() <= 1e-10 * np.abs(ref).max(), name
 
 
@@ -145,10 +148,10 @@ def test_study_case_on_the_isolator_reproduces_couple_isolator(coarse_plate_file
             "isolator_file": str(iso_file), "isolator": {}}
     out = analyse(case, str(coarse_plate_file))
     with h5py.File(results) as f:
-        pairs = {"load_flexible": f["flexible/reaction_load_fundamental"][()],
-                 "load_rigid": f["rigid/reaction_load_fundamental"][()],
-                 "accel_flexible": f["flexible/mount_accel_fundamental"][()],
-                 "accel_traditional": f["traditional/mount_accel_fundamental"][()],
+        pairs = {"load_flexible": f["flexible/reaction_load_fundamental"][()][:, 0, :, 0],  # one cmg, one source
+                 "load_rigid": f["rigid/reaction_load_fundamental"][()][:, 0],
+                 "accel_flexible": f["flexible/mount_accel_fundamental"][()][:, 0, :, 0],
+                 "accel_traditional": f["traditional/mount_accel_fundamental"][()][:, 0, :, 0],
                  "natural_frequency_hz": f["flexible/natural_frequency_hz"][()]}
     for name, ref in pairs.items():
         np.testing.assert_allclose(out[name], ref, rtol=1e-10, atol=1e-12 * np.nanmax(np.abs(ref)), err_msg=name)

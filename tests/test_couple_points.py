@@ -1,5 +1,6 @@
-"""The single couple's response-point outputs (results.h5 v3): against the one-CMG cluster path and against the
-plate receptance from the points to the mount times the coupled mount loads written in the same file."""
+"""The single couple's response-point outputs (results.h5): against the one-CMG cluster path and against the
+plate receptance from the points to the mount times the coupled mount loads (and, for the traditional estimate,
+the rigid-base loads) written in the same file."""
 
 import numpy as np
 import pytest
@@ -7,8 +8,7 @@ import pytest
 from fem.plate_file import read_plate
 from fem.response_points import reference_receptance
 from pipelines import couple
-from pipelines.cluster_file import read_cluster_results
-from pipelines.results_file import read_results
+from pipelines.results_file import VARS, read_results
 
 from _cluster_plate import cluster_plate
 from test_cluster_cli import cluster_toml
@@ -19,6 +19,13 @@ MOUNT = 1  # m2
 
 def rel(a, b):
     return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def one_cmg(path) -> dict:
+    """The datasets of a one-CMG results file without the length-1 cmg and source axes."""
+    res = read_results(path)
+    return {k: res.one(k) if k in VARS and {"cmg", "source"} & set(VARS[k].dims) else v
+            for k, v in res.datasets.items()}
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +39,7 @@ def runs(tmp_path_factory):
     assert couple.main(["--cluster", str(f), "--out", str(tmp / "c"), "--quiet", "--no-plots", *SWEEP]) == 0
     assert couple.main(["--plate", str(plate), "--mount", "m2", "--angles", "0:360:90", "--plot-angle", "90",
                         "--out", str(tmp / "s"), "--quiet", "--no-plots", *SWEEP]) == 0
-    return (plate, read_results(tmp / "s" / "results.h5").datasets,
-            read_cluster_results(tmp / "c" / "results.h5").datasets, tmp / "s" / "results.h5")
+    return plate, one_cmg(tmp / "s" / "results.h5"), one_cmg(tmp / "c" / "results.h5"), tmp / "s" / "results.h5"
 
 
 def test_single_point_outputs_equal_the_one_cmg_cluster(runs):
@@ -42,17 +48,19 @@ def test_single_point_outputs_equal_the_one_cmg_cluster(runs):
     assert list(s["response_point/kind"]) == list(c["response_point/kind"])
     np.testing.assert_array_equal(s["response_point/position"], c["response_point/position"])
     k = 1  # 90 deg, the cluster's operating angle
-    pairs = {"flexible/point_disp_fundamental": (s["flexible/point_disp_fundamental"][k], c["operating/point_disp"][0]),
-             "flexible/point_accel_fundamental": (s["flexible/point_accel_fundamental"][k], c["operating/point_accel"][0]),
+    pairs = {"flexible/point_disp_fundamental": (s["flexible/point_disp_fundamental"][k], c["operating/point_disp"]),
+             "flexible/point_accel_fundamental": (s["flexible/point_accel_fundamental"][k], c["operating/point_accel"]),
              "flexible/point_amplitude_fundamental": (s["flexible/point_amplitude_fundamental"][k],
-                                                      c["operating/point_amplitude"][0]),
+                                                      c["operating/point_amplitude"]),
              "flexible/point_accel_transfer": (s["flexible/point_accel_transfer"][k],
-                                               c["flexible/point_accel_transfer"][:, :, :, 0, :]),
-             "speed_sweep/point_accel": (s["speed_sweep/point_accel"][k], c["speed_sweep/point_accel"][:, 0])}
+                                               c["flexible/point_accel_transfer"][0]),  # the cluster's offset 0
+             "speed_sweep/point_accel": (s["speed_sweep/point_accel"][k], c["speed_sweep/point_accel"][0]),
+             "traditional/point_disp_fundamental": (s["traditional/point_disp_fundamental"][k],
+                                                    c["traditional/point_disp"])}
     for name, (a, b) in pairs.items():
         assert a.shape == b.shape, name
         assert rel(a, b) <= 1e-12, (name, rel(a, b))
-    th = c["operating/point_amplitude"][0][:, 3:]  # |theta| from the cluster's per-axis amplitudes
+    th = c["operating/point_amplitude"][:, 3:]  # |theta| from the cluster's per-axis amplitudes
     assert rel(s["flexible/pointing_jitter_fundamental"][k], np.sqrt((th**2).sum(axis=-1))) <= 1e-12
 
 
@@ -79,6 +87,10 @@ def check_points_from_mount_loads(path, s):
     # the pointing jitter is the norm of the angular amplitudes
     th = np.abs(u[..., 3:])
     assert rel(s["flexible/pointing_jitter_fundamental"], np.sqrt((th**2).sum(axis=-1))) <= 1e-10
+    # the traditional estimate: the same receptance times the rigid-base (blocked) loads
+    u_t = np.einsum("ij,tj->ti", H_pm, s["rigid/reaction_load_fundamental"]).reshape(-1, P, 6)
+    assert rel(s["traditional/point_disp_fundamental"], u_t) <= 1e-10
+    assert rel(s["traditional/pointing_jitter_fundamental"], np.sqrt((np.abs(u_t[..., 3:]) ** 2).sum(axis=-1))) <= 1e-10
 
 
 def test_single_point_outputs_equal_the_receptance_times_the_mount_loads(runs):
@@ -95,7 +107,7 @@ def test_isolated_single_point_outputs_equal_the_receptance_times_the_mount_load
     iso.write_text(ISO_TOML)
     assert couple.main(["--plate", str(runs[0]), "--mount", "m2", "--isolator", str(iso), "--angles", "0,135",
                         "--out", str(tmp_path / "o"), "--quiet", "--no-plots", "--sweep", "3000:6000:3000"]) == 0
-    s = read_results(tmp_path / "o" / "results.h5").datasets
+    s = one_cmg(tmp_path / "o" / "results.h5")
     assert s["flexible/point_accel_transfer"].shape[:3] == (2, s["flexible/load_transfer"].shape[1], 3)
     check_points_from_mount_loads(runs[0], s)
 

@@ -21,7 +21,7 @@ def test_couple_with_a_disturbance_model(coarse_plate_file, tmp_path, capsys):
     import h5py
     with h5py.File(out / "results.h5") as r, h5py.File(out / "disturbance.h5") as d:
         rpm = r["speed_sweep/speed"][()]
-        sweep = r["speed_sweep/flexible_load"][()]  # [T, S, 6]
+        sweep = r["speed_sweep/flexible_load"][()][:, :, 0, :, 0]  # [T, S, cmg, 6, source] -> [T, S, 6]
         lines = d["lines/flexible_load"][()][:, :, 0]  # [T, S', 6], speeds up to speed_rpm = 6000
         speeds = d["lines/speed"][()]
     assert speeds.max() == 6000.0

@@ -119,31 +119,34 @@ def results_file(coarse_plate_file, tmp_path_factory):
 def test_results_file_opens_with_xarray(results_file):
     res = read_results(results_file)
     ds = open_every_group(results_file)
-    assert set(ds) == {"/", "/flexible", "/rigid", "/traditional", "/speed_sweep"}
+    assert set(ds) == {"/", "/flexible", "/rigid", "/traditional", "/speed_sweep", "/cmgs", "/lines"}
     assert ds["/"].gimbal_angle.attrs["units"] == "degree" and list(ds["/"].gimbal_angle.values) == [0.0, 90.0, 200.0]
+    assert list(ds["/"].cmg.values) == ["cmg"] and ds["/cmgs"].speed_rpm.attrs["units"] == "rpm"
     flex = ds["/flexible"]
-    assert flex.load_transfer.dims == ("gimbal_angle", "frequency", "load", "input")
-    assert flex.accel_transfer.dims == ("gimbal_angle", "frequency", "acceleration", "input")
+    assert flex.load_transfer.dims == ("gimbal_angle", "frequency", "cmg", "load", "source", "input")
+    assert flex.accel_transfer.dims == ("gimbal_angle", "frequency", "cmg", "acceleration", "source", "input")
     check_component_units(flex["load"], LOAD_UNIT.__getitem__)
     check_component_units(flex.acceleration, ACCEL_UNIT.__getitem__)
     check_component_units(flex.input, lambda s: LOAD_UNIT[s.removesuffix("_g")])
     # one output against all inputs, every angle and frequency
-    fz = flex.load_transfer.sel(load="Fz")
+    fz = flex.load_transfer.sel(load="Fz").squeeze(["cmg", "source"])  # one CMG: drop its length-1 dimensions
     assert fz.dims == ("gimbal_angle", "frequency", "input")
-    np.testing.assert_array_equal(fz.values, res.datasets["flexible/load_transfer"][:, :, 2, :])
-    az = flex.accel_transfer.sel(gimbal_angle=90.0, acceleration="az")
-    np.testing.assert_array_equal(az.values, res.datasets["flexible/accel_transfer"][1, :, 2, :])
+    np.testing.assert_array_equal(fz.values, res.one("flexible/load_transfer")[:, :, 2, :])
+    az = flex.accel_transfer.sel(gimbal_angle=90.0, acceleration="az", cmg="cmg", source="cmg")
+    np.testing.assert_array_equal(az.values, res.one("flexible/accel_transfer")[1, :, 2, :])
     np.testing.assert_array_equal(ds["/rigid"].reaction_load_fundamental.values,
                                   res.datasets["rigid/reaction_load_fundamental"])
     sweep = ds["/speed_sweep"]
-    assert sweep.speed.attrs["units"] == "rpm" and sweep.flexible_load.dims == ("gimbal_angle", "speed", "load")
+    assert sweep.speed.attrs["units"] == "rpm"
+    assert sweep.flexible_load.dims == ("gimbal_angle", "speed", "cmg", "load", "source")
     np.testing.assert_array_equal(sweep.speed.values, res.datasets["speed_sweep/rpm"])
     assert flex.natural_frequency_hz.dims == ("gimbal_angle", "coupled_mode")
     assert flex.damping_ratio.attrs["units"] == "1"
 
 
 def test_results_writer_needs_explicit_metadata(tmp_path):
-    res = CoupleResults(np.array([0.0]), 6000.0, np.array([100.0]), {"flexible/something_new": np.zeros((1, 6))}, {})
+    res = CoupleResults({"gimbal_angle_deg": np.array([0.0]), "cmg/name": np.array(["cmg"]),
+                         "flexible/something_new": np.zeros((1, 6))}, {})
     with pytest.raises(KeyError, match="something_new"):
         write_results(tmp_path / "r.h5", res)
     assert not (tmp_path / "r.h5").exists()
@@ -200,26 +203,27 @@ def test_cluster_results_open_with_xarray(tmp_path):
     """The cluster run's results.h5 (two CMGs at two speeds on the four-mount panel): every group opens with
     named dimensions and coordinates (no phony dimension), units everywhere; values equal the reader's."""
     from _cluster_plate import cluster_plate
-    from pipelines.cluster_file import read_cluster_results
     from test_cluster_cli import cluster_toml, cmg_entry
 
     f = tmp_path / "c.toml"
     f.write_text(cluster_toml([cmg_entry(0), cmg_entry(3)], envelope_angles=3, plate=str(cluster_plate()[1])))
     out = tmp_path / "out"
-    assert couple.main(["--cluster", str(f), "--out", str(out), "--quiet", "--no-plots", "--sweep", "600:6000:600"]) == 0
+    assert couple.main(["--cluster", str(f), "--out", str(out), "--quiet", "--no-plots", "--sweep", "600:6000:600",
+                        "--angles", "0,45"]) == 0
     ds = open_every_group(out / "results.h5")
-    d = read_cluster_results(out / "results.h5").datasets
+    d = read_results(out / "results.h5").datasets
     assert list(ds["/"].cmg.values) == ["cmg1", "cmg4"] and list(ds["/"].point.values) == list(d["response_point/name"])
     env = ds["/envelope"]
     assert env.amplitude.dims == ("line", "configuration", "point", "quantity") and env.angle.size == 3
     check_component_units(env.quantity, lambda s: {"a": "m/s^2", "t": "rad"}[s[0]])
-    lt = ds["/flexible"].load_transfer.sel(cmg="cmg4", load="Fz", source="cmg1")  # cmg1's flywheel -> cmg4's mount
+    # cmg1's flywheel -> cmg4's mount, both gimbals 45 deg beyond their operating angles
+    lt = ds["/flexible"].load_transfer.sel(cmg="cmg4", load="Fz", source="cmg1", gimbal_angle=45.0)
     assert lt.dims == ("frequency", "input")
-    np.testing.assert_array_equal(lt.values, d["flexible/load_transfer"][:, 1, 2, 0, :])
+    np.testing.assert_array_equal(lt.values, d["flexible/load_transfer"][1, :, 1, 2, 0, :])
     check_component_units(ds["/flexible"]["load"], lambda s: LOAD_UNIT[s])
     sw = ds["/speed_sweep"]
     np.testing.assert_array_equal(sw.speed.values, np.arange(600.0, 6001.0, 600.0))
-    assert sw.point_accel.dims == ("speed", "source", "point", "acceleration")
+    assert sw.point_accel.dims == ("gimbal_angle", "speed", "point", "acceleration", "source")
     assert ds["/cmgs"].R0.dims == ("cmg", "axis", "frame_axis")
     kinds = list(ds["/response_point"].kind.values)  # the points' kind travels with them (sensor or footprint)
     assert kinds == list(d["response_point/kind"]) and set(kinds) <= {"sensor", "footprint"} and kinds
@@ -236,19 +240,51 @@ def test_single_results_with_response_points_open_with_xarray(tmp_path):
                         "--sweep", "0:6000:3000", "--no-plots", "--quiet"]) == 0
     res = read_results(out / "results.h5")
     ds = open_every_group(out / "results.h5")
-    assert set(ds) == {"/", "/flexible", "/rigid", "/traditional", "/speed_sweep", "/response_point"}
+    assert set(ds) == {"/", "/flexible", "/rigid", "/traditional", "/speed_sweep", "/response_point", "/cmgs",
+                       "/lines"}
     names = list(res.datasets["response_point/name"])
     assert list(ds["/"].point.values) == names and len(names) == 3
     flex = ds["/flexible"]
-    assert flex.point_disp_fundamental.dims == ("gimbal_angle", "point", "dof")
+    assert flex.point_disp_fundamental.dims == ("gimbal_angle", "point", "dof", "source")
     check_component_units(flex.dof, DOF_UNIT.__getitem__)
     check_component_units(flex.quantity, lambda s: {"a": "m/s^2", "t": "rad"}[s[0]])
     assert flex.pointing_jitter_fundamental.attrs["units"] == "rad"
-    tr = flex.point_accel_transfer.sel(point=names[1], acceleration="az", gimbal_angle=120.0)
+    tr = flex.point_accel_transfer.sel(point=names[1], acceleration="az", gimbal_angle=120.0, source="cmg")
     assert tr.dims == ("frequency", "input")
-    np.testing.assert_array_equal(tr.values, res.datasets["flexible/point_accel_transfer"][1, :, 1, 2, :])
-    np.testing.assert_array_equal(flex.point_amplitude_fundamental.sel(quantity="thz").values,
-                                  res.datasets["flexible/point_amplitude_fundamental"][..., 5])
-    assert ds["/speed_sweep"].point_accel.dims == ("gimbal_angle", "speed", "point", "acceleration")
+    np.testing.assert_array_equal(tr.values, res.one("flexible/point_accel_transfer")[1, :, 1, 2, :])
+    np.testing.assert_array_equal(flex.point_amplitude_fundamental.sel(quantity="thz", source="cmg").values,
+                                  res.one("flexible/point_amplitude_fundamental")[..., 5])
+    assert ds["/speed_sweep"].point_accel.dims == ("gimbal_angle", "speed", "point", "acceleration", "source")
+    assert ds["/traditional"].pointing_jitter_fundamental.dims == ("gimbal_angle", "point", "source")
     rp = ds["/response_point"]
     assert list(rp.kind.values) == list(res.datasets["response_point/kind"]) and rp.position.attrs["units"] == "m"
+
+
+def test_single_and_cluster_results_share_one_layout(tmp_path):
+    """Every variable that the single couple and a cluster run both write has the same dimensions, units and
+    description in both files: one layout, the single CMG as a cluster of one."""
+    from _cluster_plate import cluster_plate
+    from test_cluster_cli import cluster_toml, cmg_entry
+
+    plate = str(cluster_plate()[1])
+    f = tmp_path / "c.toml"
+    f.write_text(cluster_toml([cmg_entry(0), cmg_entry(3)], envelope_angles=2, plate=plate))
+    assert couple.main(["--cluster", str(f), "--out", str(tmp_path / "c"), "--quiet", "--no-plots",
+                        "--sweep", "3000:6000:3000"]) == 0
+    assert couple.main(["--plate", plate, "--mount", "m1", "--angles", "0,120", "--out", str(tmp_path / "s"),
+                        "--sweep", "3000:6000:3000", "--no-plots", "--quiet"]) == 0
+
+    def variables(path):
+        out = {}
+        with h5py.File(path) as h:
+            h.visititems(lambda n, o: out.__setitem__(n, (
+                tuple(o.dims[k].label for k in range(o.ndim)), o.attrs["units"], o.attrs["description"]))
+                if isinstance(o, h5py.Dataset) and not o.is_scale else None)
+            assert h.attrs["schema"] == "cmgplate.results"
+        return out
+
+    single, cluster = variables(tmp_path / "s" / "results.h5"), variables(tmp_path / "c" / "results.h5")
+    common = set(single) & set(cluster)
+    assert len(common) >= 30 and set(single) <= set(cluster) | {"flexible/natural_frequency_hz", "flexible/damping_ratio"}
+    for name in common:
+        assert single[name] == cluster[name], name

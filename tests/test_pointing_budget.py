@@ -8,7 +8,7 @@ import pytest
 from scipy.special import ndtri
 
 from pipelines import pointing as cli
-from pipelines.cluster_file import ClusterResults, write_cluster_results
+from pipelines.results_file import CoupleResults, write_results
 from pointing.budget import RequirementError, contributors, evaluate, line_table, parse_requirements
 from pointing.indices import IndexSpec, index_mean_square, tone_peak
 from pointing.payload import PayloadError, parse_payloads
@@ -117,10 +117,10 @@ def _results_file(path, attrs=None):
     """A minimal cluster results file: two CMGs at one line and one at another, two response points."""
     rng = np.random.default_rng(0)
     disp = (rng.standard_normal((3, 2, 6)) + 1j * rng.standard_normal((3, 2, 6))) * 1e-6
-    d = {"cmg/name": np.array(["cmg1", "cmg2", "cmg3"]), "cmg/line": np.array([1, 1, 0]),
+    d = {"gimbal_angle_deg": np.array([0.0]), "cmg/name": np.array(["cmg1", "cmg2", "cmg3"]), "cmg/line": np.array([1, 1, 0]),
          "lines/frequency_hz": np.array([90.0, 100.0]), "response_point/name": np.array(["p1", "p2"]),
          "operating/point_disp": disp}
-    write_cluster_results(path, ClusterResults(d, attrs or {}))
+    write_results(path, CoupleResults(d, attrs or {}))
     return disp
 
 

@@ -182,9 +182,9 @@ def test_case_equals_couple_bit_for_bit(local_run, cache, tmp_path):
                               "--set", "gimbal_bearings.radial_stiffness=1e8", "--allow-stale", "--quiet"])
     res, _, tables = couple.run(args)
     d = res.datasets
-    assert np.array_equal(s["load_flexible"][i], d["flexible/reaction_load_fundamental"])
-    assert np.array_equal(s["load_rigid"][i], d["rigid/reaction_load_fundamental"])
-    assert np.array_equal(s["accel_flexible"][i], d["flexible/mount_accel_fundamental"])
+    assert np.array_equal(s["load_flexible"][i], res.one("flexible/reaction_load_fundamental"))
+    assert np.array_equal(s["load_rigid"][i], res.one("rigid/reaction_load_fundamental"))
+    assert np.array_equal(s["accel_flexible"][i], res.one("flexible/mount_accel_fundamental"))
     fn = d["flexible/natural_frequency_hz"]
     assert np.array_equal(s["natural_frequency_hz"][i][:, : fn.shape[1]], fn)
 

@@ -105,6 +105,9 @@ def test_fe_plate_through_uff_couples_to_the_fe_result(coarse_plate_file, plate_
         if name.startswith("flexible/natural") or name.startswith("flexible/damping"):
             assert name not in mf.datasets  # needs the Craig-Bampton model
             continue
+        if ref.dtype.kind in "USO" or name.startswith("cmg/"):  # the CMG table: the same CMG, names and angles
+            np.testing.assert_array_equal(mf.datasets[name], ref)
+            continue
         err = np.abs(mf.datasets[name] - ref).max() / np.abs(ref).max()
         worst = max(worst, err)
         assert err < 1e-10, name
