@@ -55,7 +55,8 @@ def coupled_modes(sources: Sequence[CMGSource], mounts: Sequence[int], theta: np
     embed = []  # S_i [6, 18]: motion of source i's c2 in plate axes
     for i, (c, k, iso) in enumerate(zip(sources, mounts, isolators)):
         E = mount_embedding(c.params)  # u_c2 = P(r_c2) u_c1, frame 0
-        embed.append(E if c.upright else c.T0 @ E)
+        # the CMG's DOFs are taken in plate axes (z = Q z_0 below): u_c2 (plate axes) = T0 E Q^T z
+        embed.append(E if c.upright else c.T0 @ E @ np.kron(np.eye(3), c.T0).T)
         if iso is None:
             L[6 * k:6 * k + 6, 18 * i:18 * i + 18] = embed[i]
     plate_terms = [L.T @ Mp @ L, L.T @ Cp @ L, None, L.T @ Kp @ L]

@@ -230,3 +230,30 @@ def test_half_turn_symmetry_of_the_pyramid(plate):
         assert np.abs(l3[b] - C @ l1[a]).max() < 1e-6 * np.abs(l1).max()
     # and the response is not trivially symmetric: cmg1 moves star_tracker_a and _b differently
     assert np.abs(p1[0] - C @ p1[2]).max() > 1e-2 * scale
+
+
+def test_cluster_coupled_modes_are_the_peaks_of_the_fbs_transfer(plate):
+    """Two undamped CMGs on the undamped four-mount plate: each natural frequency of the Craig-Bampton eigenvalue
+    model (`analysis.grid.coupled_modes`, 36 CMG DOFs) is where the FBS transfer of the closed form (modal plate
+    receptance, an independent route) peaks."""
+    from analysis import grid
+    from fem.frf import Damping
+
+    undamped = replace(plate, damping=Damping("modal_ratio", 0.0))
+    cl = pyramid(2)
+    cl = replace(cl, cmgs=tuple(replace(c, params=c.params.with_overrides({"damping_beta": 0.0})) for c in cl.cmgs))
+    model = model_of(cl, undamped)
+    theta = model.operating_theta()[None]
+    d = grid.coupled_modes(model, theta)
+    fn = d["flexible/natural_frequency_hz"][0]
+    fn = fn[np.isfinite(fn) & (fn < 250.0)]
+    assert fn.size >= 6 and np.all(np.nan_to_num(d["flexible/damping_ratio"]) < 1e-9)
+    spins = [c.spin_rad_s for c in model.sources]
+    for k, f0 in enumerate(fn):
+        gap = np.min(np.abs(np.delete(fn, k) / f0 - 1))  # the two CMGs give close pairs: stay clear of the neighbour
+        half = min(3e-3, 0.4 * gap)
+        f = f0 * (1 + np.linspace(-half, half, 600))  # no sample at f0: the undamped system is singular there
+        r = couple(model.sources, theta, f, spins, model.receptance(f))
+        mag = np.abs(r.mount_load[0]).max(axis=(1, 2, 3, 4))
+        assert abs(f[np.argmax(mag)] / f0 - 1) < 2e-5 + 2 * half / 600, f0
+        assert mag.max() > 100 * min(mag[0], mag[-1]), f0
