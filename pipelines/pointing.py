@@ -1,6 +1,7 @@
 """python -m pipelines.pointing RESULTS.h5 [--payloads FILE.toml] [--requirements FILE.toml] --out DIR
 
-The pointing budget of a cluster run: each payload's line of sight from the response-point motion
+The pointing budget of a cluster run (or of a single couple run with response points, at its gimbal angle 0):
+each payload's line of sight from the response-point motion
 of every harmonic line of every CMG (``harmonics/point_disp`` of ``results.h5``: the lines of each CMG's
 ``disturbance`` file, else its imbalance at 1x; one phasor per line), the
 ECSS indices at the requirements' windows, values at their confidence levels and statistical

@@ -2,6 +2,7 @@
 model, and bad input (exit 2, a message naming the field, nothing written)."""
 
 import math
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -16,6 +17,7 @@ from _cluster_plate import cluster_plate
 from test_cluster_coupling import direct_response, imbalance_force, model_of
 
 SKEW = math.degrees(math.acos(1 / math.sqrt(3)))
+POINTING = Path(__file__).resolve().parents[1] / "pipelines" / "clusters" / "pyramid4_pointing.toml"
 
 
 def cluster_toml(cmgs, envelope_angles=4, plate=""):
@@ -242,4 +244,47 @@ def test_one_cmg_cluster_equals_the_single_couple_on_every_common_dataset(tmp_pa
             assert np.nanmax(np.abs(a - b)) <= 1e-12 * max(np.nanmax(np.abs(b)), 1e-300), name
     assert np.abs(c["operating/mount_load"] - np.moveaxis(s["flexible/reaction_load_fundamental"][0], -1, 0)).max() \
         <= 1e-12 * np.abs(c["operating/mount_load"]).max()
+    # the pointing budget reads either file: the single run's gimbal angle 0 is its operating point
+    from pipelines import pointing
+
+    for run in ("c", "s"):
+        assert pointing.main([str(tmp_path / run / "results.h5"), "--payloads", str(POINTING), "--out",
+                              str(tmp_path / run / "budget"), "--quiet", "--no-plots", "--time-check", "0"]) == 0
+    a, b = ((tmp_path / run / "budget" / "pointing_tones.csv").read_text() for run in ("c", "s"))
+    assert a == b and len(a.splitlines()) > 3
     np.testing.assert_array_equal(c["speed_sweep/rpm"], s["speed_sweep/rpm"])
+
+
+def test_angle_offsets_of_a_cluster_equal_the_direct_model(tmp_path, plate_path):
+    """``--angles 0,45``: at the offset 45 deg every CMG's gimbal sits 45 deg beyond its operating angle; the
+    fundamental mount loads and point motion from source cmg2 equal the directly assembled model there."""
+    f = tmp_path / "c.toml"
+    f.write_text(cluster_toml([cmg_entry(0), cmg_entry(1)], envelope_angles=2, plate=str(plate_path)))
+    assert couple.main(["--cluster", str(f), "--out", str(tmp_path / "o"), "--quiet", "--no-plots",
+                        "--sweep", "3000:6000:3000", "--angles", "0,45"]) == 0
+    d = read_results(tmp_path / "o" / "results.h5").datasets
+    assert list(d["gimbal_angle_deg"]) == [0.0, 45.0] and d["flexible/load_transfer"].shape[:1] == (2,)
+    model = model_of(load_cluster(f), read_plate(plate_path))
+    w = 6000.0 * math.pi / 30
+    for k, off in enumerate((0.0, 45.0)):
+        th = model.operating_theta() + np.deg2rad(off)
+        pts, loads = direct_response(model, th, [w / (2 * math.pi)], imbalance_force(model, th, 1))
+        got_l = d["flexible/reaction_load_fundamental"][k, :, :, 1]  # [cmg, load] from source cmg2
+        got_p = d["flexible/point_disp_fundamental"][k, :, :, 1].ravel()
+        assert np.abs(got_l - loads[0]).max() < 1e-8 * np.abs(loads).max(), off
+        assert np.abs(got_p - pts[0]).max() < 1e-8 * np.abs(pts).max(), off
+    # the cluster's own operating datasets stay at the operating configuration
+    assert np.array_equal(d["operating/mount_load"], np.moveaxis(d["flexible/reaction_load_fundamental"][0], -1, 0))
+
+
+def test_angle_grid_beyond_memory_is_refused_before_any_work(tmp_path, plate_path, capsys):
+    """36 000 gimbal-angle offsets of the full-spectrum transfers: the estimate stops the run naming --angles,
+    before the output folder is made."""
+    f = tmp_path / "c.toml"
+    f.write_text(cluster_toml([cmg_entry(0), cmg_entry(1)], envelope_angles=2, plate=str(plate_path)))
+    out = tmp_path / "o"
+    assert couple.main(["--cluster", str(f), "--out", str(out), "--quiet", "--no-plots",
+                        "--angles", "0:360:0.01", "--max-memory", "2G"]) == 2
+    err = capsys.readouterr().err
+    assert "--angles" in err and "Traceback" not in err, err
+    assert not out.exists()
