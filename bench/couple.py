@@ -330,6 +330,9 @@ def compare_datasets(args, res) -> None:
     print("results.h5 datasets, closed form vs the engine (max |closed form - engine| / max |engine|):")
     for name, a in res.datasets.items():
         b = old.datasets[name]
+        if b.dtype.kind in "USO":  # names (CMG, mount, points): equal or not
+            print(f"  {name:<40s} {'equal' if np.array_equal(a, b) else 'DIFFERENT'}")
+            continue
         top = np.nanmax(np.abs(b))
         print(f"  {name:<40s} {np.nanmax(np.abs(a - b)) / top if top > 0 else np.nanmax(np.abs(a - b)):.1e}")
 
