@@ -213,6 +213,10 @@ def run(args: argparse.Namespace, ready=None) -> tuple[ValidationResults, dict[s
     settings = IntegrationSettings(step_s=args.step, duration_s=args.duration, settle_s=args.settle,
                                    window=args.window)
     res = read_results(args.results)
+    if res.n_cmgs != 1:
+        raise ValueError(f"--results '{args.results}' holds {res.n_cmgs} CMGs (a cluster run); the time-domain "
+                         "validation checks a one-CMG run of python -m pipelines.couple (the cluster path is checked "
+                         "against a two-CMG multibody model: docs/cluster.md)")
     params = validation_params(args, res)
     if not params.spin_rad_s > 0:
         raise ValueError("speed_rpm must be > 0: the validation looks at the spin frequency")

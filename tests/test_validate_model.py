@@ -153,3 +153,18 @@ def test_bad_input(plate_file, results_file, tmp_path, capsys, extra, message):
 def test_missing_files(plate_file, tmp_path, capsys):
     assert validate.main(["--plate", str(plate_file), "--results", str(tmp_path / "none.h5"), "--quiet"]) == 2
     assert "python -m pipelines.couple" in capsys.readouterr().err
+
+
+def test_cluster_results_are_refused_naming_the_one_cmg_run(tmp_path, capsys):
+    """A results file of a cluster run (same layout, N CMGs) is refused with exit 2 before any multibody run."""
+    import numpy as np
+
+    from pipelines.results_file import CoupleResults, write_results
+
+    d = {"gimbal_angle_deg": np.array([0.0]), "cmg/name": np.array(["cmg1", "cmg2"]),
+         "cmg/speed_rpm": np.array([6000.0, 6000.0])}
+    write_results(tmp_path / "results.h5", CoupleResults(d, {}))
+    assert validate.main(["--results", str(tmp_path / "results.h5"), "--out", str(tmp_path / "v"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "holds 2 CMGs (a cluster run)" in err and "Traceback" not in err
+    assert not (tmp_path / "v").exists()
