@@ -96,13 +96,16 @@ def test_couple_isolator_on_a_plate_frf_equals_the_fe_plate(coarse_plate_file, t
         assert np.abs(mf.datasets[name] - ref).max() <= 1e-10 * np.abs(ref).max(), name
 
 
-def test_isolated_coupled_modes_sit_at_the_fbs_resonances(coarse_plate_file):
+@pytest.mark.parametrize("azimuth_deg, tilt_deg", [(90.0, 0.0), (30.0, 20.0)])
+def test_isolated_coupled_modes_sit_at_the_fbs_resonances(coarse_plate_file, azimuth_deg, tilt_deg):
     """The Craig-Bampton modal assembly with the isolator (analysis.modes) against the FBS route: every coupled
     mode apart from its neighbours (> 5 %) is a peak of the isolated load transfer (plate receptance through the
-    isolator, pipelines.isolation.isolated_transfers), found by zooming in. Viscous struts: the modal assembly's
+    isolator: pipelines.isolation.isolated_transfers for the upright CMG, analysis.isolation.couple_isolated for
+    one turned and tilted on its mount, R0 != I), found by zooming in. Viscous struts: the modal assembly's
     isolator is exact at every frequency."""
+    from analysis.isolation import couple_isolated
     from analysis.modes import coupled_modes
-    from analysis.sources import CMGSource
+    from analysis.sources import CMGSource, mounting_rotation
     from isolators import Hexapod, Isolator, Viscous
     from pipelines.isolation import isolated_transfers
 
@@ -110,7 +113,8 @@ def test_isolated_coupled_modes_sit_at_the_fbs_resonances(coarse_plate_file):
     iso = Isolator.from_hexapod(Hexapod.symmetric(0.12, 0.09, 0.06, Viscous(4.0e5, 20.0)), offset=np.array([0.0, 0.0, 0.06]),
                                 platform_mass=np.diag([0.6, 0.6, 0.6, 1.5e-3, 1.5e-3, 2.5e-3]))
     theta = 0.3
-    src = CMGSource("c", "mount", PARAMS, np.eye(3))
+    R0 = mounting_rotation(np.deg2rad(azimuth_deg), np.deg2rad(tilt_deg))
+    src = CMGSource("c", "mount", PARAMS, R0)
     modes = coupled_modes([src], [0], np.array([[theta]]), plate, 280.0, isolators=[iso])
     bolted = coupled_modes([src], [0], np.array([[theta]]), plate, 280.0)
     fn, zeta = modes.natural_frequency_hz[0], modes.damping_ratio[0]
@@ -118,8 +122,11 @@ def test_isolated_coupled_modes_sit_at_the_fbs_resonances(coarse_plate_file):
     assert abs(fn[0] / np.nanmin(bolted.natural_frequency_hz) - 1) > 0.1  # the isolator moves the modes
 
     def magnitude(f):
-        t = isolated_transfers(PARAMS, np.array([theta]), f, plate.receptance(f)[:, :6, :6], iso)
-        return np.abs(t.flexible_load[0]).sum(axis=(1, 2))
+        if src.upright:
+            t = isolated_transfers(PARAMS, np.array([theta]), f, plate.receptance(f)[:, :6, :6], iso)
+            return np.abs(t.flexible_load[0]).sum(axis=(1, 2))
+        t = couple_isolated([src], [iso], np.array([[theta]]), f, [src.spin_rad_s], plate.receptance(f)[:, :6, :6])
+        return np.abs(t.mount_load[0]).sum(axis=(1, 2, 3, 4))
 
     checked = 0
     for j, (f0, z) in enumerate(zip(fn, zeta)):
