@@ -1,4 +1,4 @@
-"""Pointing budget benchmark: ``python bench/pointing.py [--tones 10000] [--repeat 3]``.
+"""Pointing budget benchmark: ``python bench/pointing_budget.py [--tones 10000] [--repeat 3]``.
 
 10 000 tones (random frequencies 1-500 Hz, random complex motions of two response points) seen by
 three payloads (two boresights, one 2 x 12 sensitivity matrix over both points); for every payload,
@@ -18,9 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from _machine import load, machine  # noqa: E402  (before the bench folder leaves sys.path)
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+from bench._machine import load, machine  # noqa: E402
 
 from pointing.budget import Requirement, evaluate  # noqa: E402
 from pointing.indices import IndexSpec  # noqa: E402
