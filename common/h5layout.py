@@ -137,6 +137,13 @@ class LayoutWriter:
         self.f = f
         self.compression = compression
         self.coords: dict[str, tuple[Coord, np.ndarray]] = dict(coords or {})
+        self.written: dict[str, np.ndarray] = {}
+        """The numeric arrays written, by dataset path (no leading ``/``), as stored (bool as int8): what
+        reading them back returns, so a content hash needs no read-back (`fem.plate_file_checks.content_digest`)."""
+
+    def _record(self, ds: h5py.Dataset, data: np.ndarray) -> None:
+        if data.dtype.kind in "biufc":
+            self.written[ds.name.lstrip("/")] = data.astype(np.int8) if data.dtype == bool else data
 
     def add_coord(self, spec: Coord, values) -> None:
         """Register (or replace) the values of dimension ``spec.name``."""
@@ -149,6 +156,7 @@ class LayoutWriter:
             raise KeyError(f"dimension '{dim}' has no registered coordinate (group '{group.name}')")
         spec, values = self.coords[dim]
         ds = _create(group, dim, values, self.compression)
+        self._record(ds, values)
         ds.make_scale(dim)
         ds.attrs["units"] = spec.units
         ds.attrs["description"] = spec.description
@@ -172,6 +180,7 @@ class LayoutWriter:
             if sc.shape != (n,):
                 raise ValueError(f"{spec.path}: dimension '{d}' has {sc.shape[0]} coordinates, data has {n}")
         ds = _create(group, name, data, self.compression)
+        self._record(ds, data)
         for k, sc in enumerate(scales):
             ds.dims[k].attach_scale(sc)
         ds.attrs["units"] = spec.units

@@ -209,9 +209,9 @@ def _grid_points(config: PlateConfig) -> float:
     return np.floor((f.stop_hz - f.start_hz) / f.step_hz + 1e-9) + 1
 
 
-WRITE_FACTOR = 4.0  # plate-file write per byte of its arrays: the arrays kept, the content-hash copies
-# (`fem.plate_file_checks.content_digest` reads each dataset back and copies its bytes), the HDF5 core image and
-# its bytes (`common.files.atomic_h5`); measured 3.8-4.2 x with H dominating (TINY mesh, 30 k-300 k frequencies)
+WRITE_FACTOR = 4.0  # plate-file write per byte of its arrays: the arrays kept, the HDF5 core image and its bytes
+# (`common.files.atomic_h5`); measured 3.8-4.2 x with H dominating (TINY mesh, 30 k-300 k frequencies) when the
+# content hash still read every dataset back; it now hashes the arrays in memory, so this is an upper bound
 
 
 def plate_file_write(config: PlateConfig, n_dof: int) -> float:

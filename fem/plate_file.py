@@ -233,7 +233,7 @@ def write_plate(path: str | Path, build) -> Path:
                 "K = [[K_bb, 0], [0, diag(omega_q^2)]]"
             )
         write_group(w, build.response, model.laminate.thickness, labels)
-        f.attrs["content_sha256"] = checks.content_digest(f)
+        f.attrs["content_sha256"] = checks.content_digest(f, written=w.written)
         f.attrs["content_sha256_covers"] = "config_sha256, software_version and every dataset (name, dtype, shape, bytes)"
 
     return atomic_h5(path, fill)

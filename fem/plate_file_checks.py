@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 
 import h5py
@@ -85,17 +86,27 @@ def declared_bytes(ds: dict[str, h5py.Dataset]) -> int:
     return int(sum(int(np.prod(d.shape, dtype=np.float64)) * d.dtype.itemsize for d in ds.values()))
 
 
-def content_digest(f: h5py.File, ds: dict[str, h5py.Dataset] | None = None) -> str:
-    """SHA-256 of the configuration hash, software version and every dataset (name, dtype, shape, bytes)."""
+def content_digest(f: h5py.File, ds: dict[str, h5py.Dataset] | None = None,
+                   written: Mapping[str, np.ndarray] | None = None) -> str:
+    """SHA-256 of the configuration hash, software version and every dataset (name, dtype, shape, bytes).
+
+    ``written``: arrays just written, by dataset path (`common.h5layout.LayoutWriter.written`); a dataset
+    whose array is there with the stored dtype and shape is hashed from memory instead of being read back
+    (decompressed): the same bytes, so the same digest.
+    """
     h = hashlib.sha256()
     h.update(str(f.attrs.get("config_sha256", "")).encode())
     h.update(b"\0" + str(f.attrs.get("software_version", "")).encode())
+    written = written or {}
     for name, d in sorted((ds if ds is not None else datasets(f)).items()):
-        arr = np.ascontiguousarray(d[()])
+        arr = written.get(name)
+        if arr is None or arr.dtype.str != d.dtype.str or arr.shape != d.shape:
+            arr = d[()]
+        arr = np.ascontiguousarray(arr)
         if arr.dtype.kind == "O":  # variable-length strings
             arr = np.array([v.decode() if isinstance(v, bytes) else str(v) for v in arr.ravel()], dtype="U")
         h.update(f"\0{name}\0{arr.dtype.str}\0{arr.shape}\0".encode())
-        h.update(arr.tobytes())
+        h.update(arr.reshape(-1).view(np.uint8))  # the bytes of tobytes(), without the copy
     return h.hexdigest()
 
 

@@ -145,3 +145,27 @@ def test_intact_file_passes_and_is_identified_by_content(coarse_plate_file, tmp_
     idx = [0, len(a.frequency_hz) // 2, len(a.frequency_hz) - 1]
     err = np.abs(a.H[idx] - a.receptance(a.frequency_hz[idx])).max() / np.abs(a.H[idx]).max()
     assert err < 1e-12
+
+
+def test_content_hash_written_from_memory_is_that_of_the_file_as_read(coarse_plate_file, tmp_path):
+    """`write_plate` hashes the arrays it wrote from memory (`LayoutWriter.written`); the digest of the file
+    read back (every dataset decompressed) is the same, and so is a mixed file's with and without them."""
+    from common.h5layout import Coord, LayoutWriter, Var
+
+    with h5py.File(coarse_plate_file) as f:
+        assert f.attrs["content_sha256"] == checks.content_digest(f)
+    rng = np.random.default_rng(3)
+    arrays = {"g/c": rng.standard_normal((400, 6, 6)) + 1j, "g/i": np.arange(30000), "g/b": np.arange(9) > 4,
+              "g/s": np.array(["a", "bc", "d"] * 3)}
+    with h5py.File(tmp_path / "m.h5", "w") as f:
+        w = LayoutWriter(f, {"n": (Coord("n", "", "n"), np.arange(400)), "k": (Coord("k", "", "k"), np.arange(6)),
+                             "m": (Coord("m", "", "m"), np.arange(30000)), "j": (Coord("j", "", "j"), np.arange(9))})
+        dims = {"g/c": ("n", "k", "k"), "g/i": ("m",), "g/b": ("j",), "g/s": ("j",)}
+        for path, a in arrays.items():
+            w.var(Var(path, dims[path], "", path), a)
+        assert {"g/c", "g/i", "g/b", "g/n"} <= set(w.written) and "g/s" not in w.written
+        from_memory = checks.content_digest(f, written=w.written)
+        stale = dict(w.written, **{"g/c": w.written["g/c"].astype(np.complex64)})  # not the stored dtype: read back
+        assert checks.content_digest(f, written=stale) == from_memory
+    with h5py.File(tmp_path / "m.h5") as f:
+        assert checks.content_digest(f) == from_memory
