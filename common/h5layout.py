@@ -95,15 +95,37 @@ def _create(group: h5py.Group, name: str, data: np.ndarray, compression: dict | 
     return group.create_dataset(name, data=data)
 
 
+def deflate(level: int):
+    """``compress(bytes) -> bytes``: a zlib stream (what HDF5's gzip filter stores) at ``level``.
+
+    Level 1 (`COMPRESSION`) is deflated by ISA-L (``isal``, when installed): its level 1 is 5-8x faster
+    than zlib's on the plate file's FRF arrays for files within 1 % of the size (``bench/plate.py
+    --deflate``); the stream is standard zlib, so every reader decodes it unchanged. Other levels, and a
+    missing ``isal``, use zlib.
+    """
+    import zlib
+
+    if level == 1:
+        try:
+            from isal import isal_zlib
+        except ImportError:  # pragma: no cover - isal is a dependency; zlib gives the same data, slower
+            pass
+        else:
+            return lambda raw: isal_zlib.compress(raw, 1)
+    return lambda raw: zlib.compress(raw, level)
+
+
 def _write_gzip_chunks(ds: h5py.Dataset, data: np.ndarray, level: int, shuffle: bool) -> None:
     """Fill the chunked ``ds`` with ``data``: every chunk shuffled and deflated in a thread pool, then written
     as it is stored (``write_direct_chunk``), so the chunks compress on both cores (HDF5's own filter pipeline
-    runs in one). The stored bytes are those of the filters ``ds`` declares (byte shuffle by element size, zlib
-    at ``level``; edge chunks padded with the fill value 0), so every HDF5 reader decodes them as usual."""
+    runs in one). The stored bytes are those of the filters ``ds`` declares (byte shuffle by element size, a
+    zlib stream at ``level``, by `deflate`; edge chunks padded with the fill value 0), so every HDF5 reader
+    decodes them as usual."""
     import itertools
     import os
-    import zlib
     from concurrent.futures import ThreadPoolExecutor
+
+    compress = deflate(level)
 
     chunk, size = ds.chunks, data.dtype.itemsize
     starts = list(itertools.product(*(range(0, n, c) for n, c in zip(data.shape, chunk))))
@@ -115,7 +137,7 @@ def _write_gzip_chunks(ds: h5py.Dataset, data: np.ndarray, level: int, shuffle: 
             full[tuple(slice(0, n) for n in block.shape)] = block
             block = full
         raw = np.ascontiguousarray(block).view(np.uint8).reshape(-1, size)
-        return zlib.compress((raw.T if shuffle else raw).tobytes(), level)
+        return compress((raw.T if shuffle else raw).tobytes())
 
     workers = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
     with ThreadPoolExecutor(max(1, workers)) as pool:

@@ -26,7 +26,8 @@ def test_direct_gzip_chunks_read_back_by_hdf5(tmp_path, shape, dtype):
         assert (d.compression, d.compression_opts, d.shuffle, d.chunks) == ("gzip", 1, True, p.chunks)
         assert d.dtype == data.dtype and d.shape == shape
         np.testing.assert_array_equal(d[()], data)  # decoded by HDF5's filters, edge chunks included
-        assert d.id.get_storage_size() == pytest.approx(p.id.get_storage_size(), rel=0.02)
+        # deflated by ISA-L's level 1 (h5layout.deflate), HDF5's pipeline by zlib's: 3 % larger to 5 % smaller here
+        assert d.id.get_storage_size() <= 1.05 * p.id.get_storage_size()
 
 
 def test_other_filters_use_the_hdf5_pipeline(tmp_path):
