@@ -1,14 +1,21 @@
 """Plate benchmark: ``python bench/plate.py [--meshes coarse,default,mixed,fine] [--direct-mesh coarse]``
-``python bench/plate.py --pyramid [--against REV,REV] [--repeat N]``, ``--pyramid-command [--against REV]``,
-``--sensor`` and ``--rank``.
+``python bench/plate.py --pyramid [--against REV,REV] [--repeat N]``, ``--pyramid-command [--against REV]
+[--eigensolvers arpack]``, ``--deflate``, ``--sensor`` and ``--rank``.
 
 ``--pyramid-command``: the whole command ``python -m pipelines.build_plate
 --config pipelines/clusters/pyramid4_plate.toml`` (plate file, VTU, PNG) of
-this tree and of each ``--against`` revision (``git archive`` of ``fem``,
-``common`` and ``pipelines``), alternating, ``--repeat`` runs each: wall
-seconds of the process, user + system CPU seconds (children included), the
-command's own step times of the fastest run, and whether the plate files hold
-the same arrays (``content_sha256``).
+this tree, of this tree with ``CMGPLATE_EIGENSOLVER`` forced to each of
+``--eigensolvers`` (e.g. ``arpack``: the eigen solver's share) and of each
+``--against`` revision (``git archive`` of ``fem``, ``common`` and
+``pipelines``), alternating, ``--repeat`` runs each: wall seconds of the
+process, user + system CPU seconds (children included), the command's own
+wall and CPU times per step of the fastest run, and whether the plate files
+hold the same arrays (``content_sha256``; if not, the largest relative
+difference per dataset).
+
+``--deflate``: zlib's level 1 against ISA-L's (``common.h5layout.deflate``)
+on the shuffled 1 MiB chunks of the pyramid plate file's large arrays: time
+on one thread and stored size.
 
 ``--sensor``: the default plate without response points, with a 0.08 m
 star-tracker sensor point at (0.8, 0.3) m, and with the same point as a rigid
@@ -69,6 +76,7 @@ import json
 import os
 import pickle
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -299,7 +307,7 @@ def pyramid(against: list[str], repeat: int) -> None:
     print(f"{load()} at the end")
 
 
-def pyramid_command(against: list[str], repeat: int) -> None:
+def pyramid_command(against: list[str], repeat: int, eigensolvers: list[str]) -> None:
     """The ``--pyramid-command`` rows (module docstring)."""
     import h5py
 
@@ -307,43 +315,111 @@ def pyramid_command(against: list[str], repeat: int) -> None:
     runs: dict[str, list[dict]] = {}
     digests: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        trees = {"this tree": str(ROOT)}
+        trees = {"this tree": (str(ROOT), {})}
+        for solver in eigensolvers:  # this tree with the eigen solver forced
+            trees[f"this tree, {solver}"] = (str(ROOT), {"CMGPLATE_EIGENSOLVER": solver})
         for rev in against:
             folder = Path(tmp) / rev
             folder.mkdir()
             archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "fem", "common", "pipelines"],
                                      capture_output=True, check=True).stdout
             subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
-            trees[rev] = str(folder)
+            trees[rev] = (str(folder), {})
         for k in range(repeat):
-            for name, tree in trees.items():  # alternating, so a load change hits every code
+            for name, (tree, env) in trees.items():  # alternating, so a load change hits every code
                 out = Path(tmp) / f"out{k}-{len(runs.get(name, []))}-{abs(hash(name))}" / "pyramid4_plate.h5"
                 k0, w0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
                 run = subprocess.run([sys.executable, "-m", "pipelines.build_plate", "--config", str(PYRAMID),
                                       "--out", str(out), "--quiet"], capture_output=True, text=True, cwd=tree,
-                                     env=dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg"))
+                                     env=dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg", **env))
                 w1, k1 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
                 if run.returncode:
                     sys.exit(f"pyramid command with {name} failed:\n{run.stderr[-2000:]}")
-                steps = next(line for line in run.stdout.splitlines() if line.startswith("wall time [s]:"))
+                lines = run.stdout.splitlines()
+                steps = next(line for line in lines if line.startswith("wall time [s]:"))
+                cpu = next((line for line in lines if line.startswith("cpu time [s]:")), "cpu time [s]: -")
                 runs.setdefault(name, []).append({"wall": w1 - w0, "load": load(), "steps": steps.split(": ", 1)[1],
+                                                  "cpu_steps": cpu.split(": ", 1)[1],
                                                   "cpu": (k1.ru_utime + k1.ru_stime) - (k0.ru_utime + k0.ru_stime)})
                 with h5py.File(out) as f:
                     digests[name] = str(f.attrs["content_sha256"])
-    print(f"\npyramid plate, the whole build_plate command (plate file, VTU, PNG), {repeat} runs each:")
-    def walls(rs: list[dict]) -> str:
-        return " ".join(f"{r['wall']:.2f}" for r in rs)
+                if k == 0:
+                    shutil.copy(out, Path(tmp) / f"first-{abs(hash(name))}.h5")
+        first = {name: Path(tmp) / f"first-{abs(hash(name))}.h5" for name in trees}
+        print(f"\npyramid plate, the whole build_plate command (plate file, VTU, PNG), {repeat} runs each "
+              "(wall and CPU of the process and its children; steps: the command's own wall and CPU times):")
 
-    for name, rs in runs.items():
-        best = min(rs, key=lambda r: r["wall"])
-        print(f"{name:<10s} wall {walls(rs)} s "
-              f"(best {best['wall']:.2f}), CPU best {best['cpu']:.2f} s; steps of the best: {best['steps']}")
-        print(f"{'':<10s} {', '.join(r['load'] for r in rs)}")
-    for name in runs:
-        if name != "this tree":
-            ratio = min(r["wall"] for r in runs["this tree"]) / min(r["wall"] for r in runs[name])
-            print(f"  this tree / {name}: best wall {ratio:.2f}; plate file arrays "
-                  f"{'identical' if digests[name] == digests['this tree'] else 'DIFFERENT'} (content_sha256)")
+        def walls(rs: list[dict]) -> str:
+            return " ".join(f"{r['wall']:.2f}" for r in rs)
+
+        for name, rs in runs.items():
+            best = min(rs, key=lambda r: r["wall"])
+            cpus = " ".join(f"{r['cpu']:.2f}" for r in rs)
+            print(f"{name:<18s} wall {walls(rs)} s (best {best['wall']:.2f}), CPU {cpus} s")
+            print(f"{'':<18s} steps of the best, wall: {best['steps']}")
+            print(f"{'':<18s} CPU: {best['cpu_steps']}")
+            print(f"{'':<18s} {', '.join(r['load'] for r in rs)}")
+        for name in runs:
+            if name != "this tree":
+                ratio = min(r["wall"] for r in runs["this tree"]) / min(r["wall"] for r in runs[name])
+                cpu = min(r["cpu"] for r in runs["this tree"]) / min(r["cpu"] for r in runs[name])
+                same = digests[name] == digests["this tree"]
+                print(f"  this tree / {name}: best wall {ratio:.2f}, best CPU {cpu:.2f}; plate file arrays "
+                      + ("identical (content_sha256)" if same else
+                         f"differ (content_sha256), largest relative difference per dataset: "
+                         f"{largest_differences(first['this tree'], first[name])}"))
+
+
+def largest_differences(a: Path, b: Path) -> str:
+    """``dataset max|a - b| / max|a|`` for every float dataset of two plate files that differ."""
+    import h5py
+
+    out = []
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "fc" and name in fb:
+                x, y = obj[()], fb[name][()]
+                if x.shape != y.shape:
+                    out.append(f"{name} shape {x.shape} vs {y.shape}")
+                elif np.any(x != y):
+                    out.append(f"{name} {np.abs(x - y).max() / max(np.abs(x).max(), 1e-300):.1e}")
+        fa.visititems(visit)
+    return ", ".join(out) or "none"
+
+
+def deflate_row() -> None:
+    """``--deflate``: zlib level 1 against ISA-L level 1 on the pyramid plate file's large arrays (one thread)."""
+    import zlib
+
+    import h5py
+    from isal import isal_zlib
+
+    from common.h5layout import COMPRESS_ABOVE_BYTES
+
+    print(f"machine: {machine()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "pyramid4_plate.h5"
+        subprocess.run([sys.executable, "-m", "pipelines.build_plate", "--config", str(PYRAMID), "--out", str(out),
+                        "--quiet"], check=True, capture_output=True, cwd=ROOT, env=dict(os.environ, MPLBACKEND="Agg"))
+        with h5py.File(out) as f:
+            arrays = {}
+            f.visititems(lambda n, o: arrays.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset)
+                         and o.dtype.kind in "fci" and o.nbytes > COMPRESS_ABOVE_BYTES else None)
+    print("\nshuffled 1 MiB chunks deflated at level 1, one thread:")
+    total = {"zlib": [0.0, 0], "isal": [0.0, 0]}
+    for name, a in sorted(arrays.items(), key=lambda kv: -kv[1].nbytes):
+        raw = np.ascontiguousarray(a).view(np.uint8).reshape(-1, a.dtype.itemsize).T.tobytes()
+        row = []
+        for lib, fn in (("zlib", zlib.compress), ("isal", isal_zlib.compress)):
+            t0 = time.perf_counter()
+            size = sum(len(fn(raw[i:i + (1 << 20)], 1)) for i in range(0, len(raw), 1 << 20))
+            dt = time.perf_counter() - t0
+            total[lib][0] += dt
+            total[lib][1] += size
+            row.append(f"{lib} {dt:.3f} s {size / len(raw):.3f}")
+        print(f"  {name:<28s} {a.nbytes / 1e6:6.1f} MB: " + ", ".join(row) + " (time, stored/raw)")
+    print(f"  all: zlib {total['zlib'][0]:.2f} s {total['zlib'][1] / 1e6:.1f} MB, "
+          f"isal {total['isal'][0]:.2f} s {total['isal'][1] / 1e6:.1f} MB; {load()}")
 
 
 def sensor_row() -> None:
@@ -417,9 +493,15 @@ def main() -> None:
     p.add_argument("--pyramid-child", nargs=2, help=argparse.SUPPRESS)
     p.add_argument("--pyramid-command", action="store_true",
                    help="the whole build_plate command on the pyramid plate against --against revisions (docstring)")
+    p.add_argument("--eigensolvers", default="",
+                   help="--pyramid-command: also this tree with CMGPLATE_EIGENSOLVER forced to each (e.g. arpack)")
+    p.add_argument("--deflate", action="store_true", help="zlib vs ISA-L level 1 on the pyramid plate file's arrays")
     p.add_argument("--sensor", action="store_true", help="sensor vs footprint response point on the default plate")
     p.add_argument("--rank", action="store_true", help="the pivot test on singular and valid thin plates")
     args = p.parse_args()
+    if args.deflate:
+        deflate_row()
+        return
     if args.sensor:
         sensor_row()
         return
@@ -433,7 +515,8 @@ def main() -> None:
         print(json.dumps(pyramid_child(args.pyramid_child[0], int(args.pyramid_child[1]))))
         return
     if args.pyramid_command:
-        pyramid_command([r for r in args.against.split(",") if r], max(1, args.repeat))
+        pyramid_command([r for r in args.against.split(",") if r], max(1, args.repeat),
+                        [e for e in args.eigensolvers.split(",") if e])
         return
     if args.pyramid:
         pyramid([r for r in args.against.split(",") if r], max(1, args.repeat))

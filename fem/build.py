@@ -54,6 +54,7 @@ class PlateBuild:
     timings: dict[str, float] = field(default_factory=dict)
     response: ResponseFRF | None = None  # response points (None: the plate has none)
     node_mesh_size: dict[str, float] = field(default_factory=dict)  # node mounts: mesh size (m) at the node
+    cpu_timings: dict[str, float] = field(default_factory=dict)  # CPU s of this process per step (threads included)
 
     @property
     def labels(self) -> list[str]:
@@ -146,15 +147,18 @@ def ritz_craig_bampton(model: PlateModel, modes: Modes, X0: np.ndarray) -> Craig
 
 
 def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
-    """Run every step; ``timings`` holds the wall time (s) of each."""
+    """Run every step; ``timings`` holds the wall time (s) of each, ``cpu_timings`` this process's CPU time
+    (user + system, s; ``static``: the forked child's own)."""
     t: dict[str, float] = {}
+    c: dict[str, float] = {}
     notes: list[str] = config.warnings()  # likely mistaken inputs, said before anything else
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     mesh = make_mesh(config)
     notes += locking_warning(mesh, config.make_laminate())
     t["mesh"] = time.perf_counter() - t0
+    c["mesh"] = time.process_time() - c0
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     mounts = config.footprints()
     points = config.response_points_footprints()
     if points and not mounts:
@@ -166,6 +170,7 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
             raise
         raise ConfigError(str(rename_footprint_error(exc, len(mounts)))) from exc
     t["assembly"] = time.perf_counter() - t0
+    c["assembly"] = time.process_time() - c0
     node_h = {}
     for fp, nodes in zip(model.footprints[: len(mounts)], model.reduction.mount_nodes):
         if fp.shape == "node":
@@ -176,9 +181,10 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
                          "under mesh refinement (its moment compliances faster), so its receptance depends on the mesh; "
                          "a footprint converges")
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     si = ShiftInvert(model.Kr, model.Mr, SHIFT)  # the one factorization of the build
     t["factorization"] = time.perf_counter() - t0
+    c["factorization"] = time.process_time() - c0
 
     # the static solutions at the reference points need no free-plate result: a forked child computes them
     # from the same factorization while this process solves the free modes (a guess: a free plate's are redone
@@ -189,7 +195,7 @@ def build(config: PlateConfig, progress: bool = False) -> PlateBuild:
         X0 = shared_array((si.n, len(model.references))) if mounts else None
         static_job = ForkedCall(_supported_static_solutions, si, model.references, X0) if mounts else None
         try:
-            return _modes_frf_cb(config, model, si, static_job, X0, mounts, points, t, notes, node_h)
+            return _modes_frf_cb(config, model, si, static_job, X0, mounts, points, t, c, notes, node_h)
         except BaseException:
             if static_job is not None:
                 static_job.cancel()
@@ -204,26 +210,30 @@ def shared_array(shape: tuple[int, int]) -> np.ndarray:
     return np.frombuffer(mmap.mmap(-1, max(8, 8 * size)), dtype=np.float64, count=size).reshape(shape)
 
 
-def _supported_static_solutions(si: ShiftInvert, refs: References, out: np.ndarray) -> bool:
-    """``out[:] = K^-1 B`` at the reference points; False when the pivot test finds ``K`` singular (a free plate)."""
+def _supported_static_solutions(si: ShiftInvert, refs: References, out: np.ndarray) -> tuple[bool, float]:
+    """``out[:] = K^-1 B`` at the reference points; (False when the pivot test finds ``K`` singular (a free
+    plate), the CPU seconds it took)."""
+    c0 = time.process_time()
     try:
         out[:] = si.static_solutions(refs, check_rank=True)
-        return True
+        return True, time.process_time() - c0
     except SingularStiffness:
-        return False
+        return False, time.process_time() - c0
 
 
 def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, static_job: ForkedCall | None,
                   shared: np.ndarray | None, mounts: list,
-                  points: list, t: dict[str, float], notes: list[str], node_h: dict[str, float]) -> PlateBuild:
+                  points: list, t: dict[str, float], c: dict[str, float], notes: list[str],
+                  node_h: dict[str, float]) -> PlateBuild:
     """The steps after the factorization: free modes, mount FRF, response points, then the Craig-Bampton result."""
     cutoff = config.cutoff_hz()
     min_modes = config.modes.min_modes
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     modes = normal_modes(model.Kr, model.Mr, cutoff_hz=cutoff, min_modes=min_modes, shift_invert=si)
     membrane = membrane_energy_fraction(model.K, model.reduction.T @ modes.shapes, model.n_nodes)
     kinds = mode_kinds(modes.n_rigid, membrane)
     t["eigen"] = time.perf_counter() - t0
+    c["eigen"] = time.process_time() - c0
     r = modes.n_rigid
     if r:
         notes.append(f"the plate has {r} rigid-body mode{'s' if r > 1 else ''} (its supports leave it free): "
@@ -240,9 +250,9 @@ def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, stati
     if static_job is None:
         notes.append("no mounts: modes only (no FRF, no Craig-Bampton model); couple needs a plate with a mount")
         return PlateBuild(config, model, damping, modes, kinds, membrane, None, None, None, None, None,
-                          freq, None, None, notes, t, None, node_h)
+                          freq, None, None, notes, t, None, node_h, c)
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     dofs = model.mount_dofs[: 6 * len(mounts)]
     phi_m = modes.shapes[dofs]  # [6M, n]
     rigid = modes.shapes[:, :r] if r else None
@@ -252,7 +262,8 @@ def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, stati
             X0 = elastic_solutions(model.Kr, model.Mr, model.references, rigid, si)
         else:  # supported (no rigid-body mode among the eigenvalues): a stalled refinement solves directly
             t1 = time.perf_counter()
-            X0 = shared if static_job.result() else None
+            supported, c["static"] = static_job.result()
+            X0 = shared if supported else None
             t["static_wait"] = time.perf_counter() - t1
             t["static"] = static_job.seconds  # its own time (in parallel with the eigen solve when forked)
             if X0 is None:  # the child's pivot test said singular, the eigenvalues say supported: they decide
@@ -264,9 +275,11 @@ def _modes_frf_cb(config: PlateConfig, model: PlateModel, si: ShiftInvert, stati
     H = modal_frf(2 * np.pi * freq, modes.omega, phi_m, damping, Gres, Gres2)
     response = synthesize(model, modes, len(mounts), freq, damping, X0) if points else None
     t["frf"] = time.perf_counter() - t0
+    c["frf"] = time.process_time() - c0
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     cb = ritz_craig_bampton(model, modes, X0)
     t["craig_bampton"] = time.perf_counter() - t0
+    c["craig_bampton"] = time.process_time() - c0
     return PlateBuild(config, model, damping, modes, kinds, membrane, phi_m, None if r else G0, G0,
-                      Gres, Gres2, freq, H, cb, notes, t, response, node_h)
+                      Gres, Gres2, freq, H, cb, notes, t, response, node_h, c)

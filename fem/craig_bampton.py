@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from common.dynamics import dynamic_stiffness
 
 from .frf import Damping
-from .modal import count_rigid
+from .modal import count_rigid, reference_vectors
 
 def symmetric_definite_eigh(K: NDArray[np.float64], M: NDArray[np.float64]
                             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -177,7 +177,9 @@ def subspace_craig_bampton(K: NDArray[np.float64], M: NDArray[np.float64], C: ND
     static solutions); ``K_bb`` their stiffness ``Psi^T K Psi`` when known more
     accurately (the inverse of the static receptance). Fixed-interface modes:
     ``(Z^T K Z, Z^T M Z)`` with ``Z`` an orthonormal basis of ``ker C``,
-    mass-normalized. ``rigid`` [nb, r]: a free structure's rigid-body motion at
+    mass-normalized, each with the sign that makes ``r^T M q > 0`` for the fixed
+    reference vector ``r`` (`fem.modal.reference_vectors`): the signs of ``M_bq``
+    do not follow the round-off of the inputs. ``rigid`` [nb, r]: a free structure's rigid-body motion at
     the boundary, whose round-off is projected out of ``K_bb``. `ValueError`
     when ``C`` does not have full row rank.
     """
@@ -188,6 +190,7 @@ def subspace_craig_bampton(K: NDArray[np.float64], M: NDArray[np.float64], C: ND
     Z = Vt[nb:].T  # [m, m - nb]
     lam, Y = symmetric_definite_eigh(Z.T @ K @ Z, Z.T @ M @ Z)
     Q = Z @ Y  # fixed-interface modes, mass-normalized
+    Q *= np.where(reference_vectors(m, 1)[:, 0] @ M @ Q < 0, -1.0, 1.0)  # sign rule r^T M q > 0 (as fem.modal's)
     K_bb = Psi.T @ K @ Psi if K_bb is None else K_bb
     if rigid is not None and rigid.shape[1]:
         Qr, _ = np.linalg.qr(rigid)

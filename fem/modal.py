@@ -8,6 +8,12 @@ until the highest computed frequency exceeds the cut-off. Modes are
 mass-normalized (``phi^T M phi = I``). The static contribution of all
 truncated modes is recovered by the residual flexibility (``fem.frf``).
 
+Eigensolver: shift-invert Lanczos, by blocks of ``LANCZOS_BLOCK`` solves on
+large plates (`block_lanczos`: the factor is read once per block) or by
+ARPACK one solve at a time (``scipy.sparse.linalg.eigsh``, the fallback);
+both stop at the same Ritz-residual test (``EIGEN_TOL``) and give the same
+modes (`tests/test_plate_block_lanczos.py`: frequencies 1e-9, shapes 1e-7).
+
 Rigid-body modes (a free or partly supported plate) are counted by size,
 never by sign: the leading eigenvalues ``lambda_i`` are rigid when
 ``|lambda_i| <= RIGID_TOL x lambda_f``, ``lambda_f`` the first eigenvalue
@@ -41,6 +47,14 @@ if TYPE_CHECKING:
 
 RIGID_TOL = 1e-6  # rigid-body mode: |lambda| <= RIGID_TOL x first flexible lambda (frequency ratio 1e-3)
 DEGENERATE_TOL = 1e-8  # eigenvalues closer than this (relative) share one canonical basis
+EIGEN_TOL = 1e-12  # converged: Ritz residual of S^-1 M below EIGEN_TOL x its eigenvalue (ARPACK's tol, the same test)
+LANCZOS_BLOCK = 4  # block size: a block of 4 solves costs 1.6x one solve (CHOLMOD, pyramid plate), needs 1.4x the vectors
+EIGENSOLVERS = ("auto", "block", "arpack")
+EIGENSOLVER_ENV = "CMGPLATE_EIGENSOLVER"  # forces "block" or "arpack" where normal_modes is asked for "auto"
+BLOCK_MIN_DOFS = 40_000  # "auto": block Lanczos from here on (default plate, 22 k DOFs: as fast as ARPACK; pyramid
+# plate, 76 k DOFs: 0.7 x ARPACK's time)
+ILL_CONDITIONED = 1e3  # a Lanczos block whose Cholesky factor is worse conditioned is orthonormalized twice
+LANCZOS_BASIS = 3  # block basis capped at 3 x ARPACK's ncv vectors (it needs 1.4-2.1 x), then ARPACK takes over
 
 
 @dataclass
@@ -110,6 +124,105 @@ def canonical_basis(shapes: np.ndarray, M: sp.spmatrix, eigenvalues: np.ndarray,
     return out
 
 
+def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, start: np.ndarray,
+                  max_vectors: int, tol: float = EIGEN_TOL) -> tuple[np.ndarray, np.ndarray] | None:
+    """The ``k`` lowest eigenpairs of ``(K, M)`` by shift-invert block Lanczos: eigenvalues [k] (rad^2/s^2,
+    ascending) and M-orthonormal vectors [n, k]; None when it does not converge (the caller's fallback).
+
+    ``solve(B)``: ``S^-1 B`` for a block ``B`` [n, b], ``S = K - sigma M`` (`fem.solvers.ShiftInvert`). The
+    operator ``S^-1 M`` (self-adjoint in the M inner product, eigenvalues ``theta = 1 / (lambda - sigma)``)
+    is applied to ``b = start.shape[1]`` vectors per step, so the factor is read once per block instead of
+    once per vector: that reading is what a shift-invert eigen solve costs. ``start`` [n, b]: the first
+    block (fixed, so results are reproducible). Each new block is taken orthogonal to the last two blocks
+    (the block tridiagonal recurrence ``T``) and to the whole basis (classical Gram-Schmidt, a second pass
+    where the first removed more than ``1 - 1/sqrt 2`` of a column's norm), then M-orthonormalized (Cholesky
+    of its Gram matrix: ``W = V R``). A Ritz pair ``(theta, Q y)`` has converged when its residual
+    ``|| R y_last ||_M`` is at most ``tol x theta``: the test ARPACK applies to its Ritz estimates. Returned
+    only if the vectors are M-orthonormal (1e-8) and their Rayleigh quotients ``x^T K x / x^T M x`` equal the
+    eigenvalues (1e-8 of ``max |lambda| + |sigma|``: rigid-body modes' ``x^T K x`` is round-off): a check of the result independent of the recurrence.
+    None also when the basis would exceed ``max_vectors`` vectors or a block loses rank.
+    """
+    import scipy.linalg as sla
+
+    n, b = start.shape
+    Q = np.empty((max_vectors, n))  # basis vectors as rows, one contiguous row block per step
+    T = np.zeros((max_vectors, max_vectors))  # the recurrence's projection of S^-1 M: block tridiagonal
+
+    def cholesky_qr(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        MW = np.asarray(M @ W)
+        G = W.T @ MW
+        try:
+            R = np.linalg.cholesky(0.5 * (G + G.T)).T  # W = V R with V^T M V = I
+        except np.linalg.LinAlgError:
+            return None
+        Rinv = sla.solve_triangular(R, np.eye(b))
+        return W @ Rinv, MW @ Rinv, R
+
+    def m_orthonormal(W: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``W = V R``; an ill-conditioned block (Cholesky QR loses ``eps cond(R)^2`` of orthogonality) is
+        orthogonalized to the basis ``Q[:m]`` and factored once more (``R = R2 R1``)."""
+        out = cholesky_qr(W)
+        if out is None or np.linalg.cond(out[2]) < ILL_CONDITIONED:
+            return out
+        V, MV, R1 = out
+        V = V - Q[:m].T @ (Q[:m] @ MV)
+        again = cholesky_qr(V)
+        return None if again is None else (again[0], again[1], again[2] @ R1)
+
+    block = m_orthonormal(start, 0)
+    m = 0
+    while block is not None:
+        V, MV, _ = block
+        Q[m:m + b] = V.T
+        W = solve(MV)  # [n, b] = S^-1 M V
+        A = MV.T @ W
+        T[m:m + b, m:m + b] = 0.5 * (A + A.T)
+        m += b
+        before = np.linalg.norm(W, axis=0)
+        W -= V @ T[m - b:m, m - b:m]
+        if m > b:
+            W -= Q[m - 2 * b:m - b].T @ T[m - 2 * b:m - b, m - b:m]
+        for _ in range(2):
+            W -= Q[:m].T @ (Q[:m] @ np.asarray(M @ W))
+            after = np.linalg.norm(W, axis=0)
+            if np.all(after >= before / np.sqrt(2.0)):
+                break
+            before = after
+        block = m_orthonormal(W, m)
+        if block is None:
+            return None
+        R = block[2]
+        theta, Y = np.linalg.eigh(T[:m, :m])
+        theta, Y = theta[::-1], Y[:, ::-1]
+        if m >= k and np.all(np.linalg.norm(R @ Y[m - b:m, :k], axis=0) <= tol * np.abs(theta[:k])):
+            lam = sigma + 1.0 / theta[:k]  # ascending
+            X = Q[:m].T @ Y[:, :k]
+            MX = np.asarray(M @ X)
+            orthonormal = np.abs(X.T @ MX - np.eye(k)).max() <= 1e-8
+            rayleigh = np.einsum("im,im->m", X, np.asarray(K @ X)) / np.einsum("im,im->m", X, MX)
+            agree = np.abs(rayleigh - lam) <= 1e-8 * (np.abs(lam).max() + abs(sigma))
+            return (lam, X) if orthonormal and np.all(agree) else None
+        if m + b > max_vectors:
+            return None
+        T[m:m + b, m - b:m] = R
+        T[m - b:m, m:m + b] = R.T
+    return None
+
+
+def eigensolver_for(n: int, eigensolver: str = "auto") -> str:
+    """``"block"`` or ``"arpack"`` for a problem of ``n`` DOFs (`normal_modes`' ``eigensolver``)."""
+    import os
+
+    if eigensolver == "auto":
+        eigensolver = os.environ.get(EIGENSOLVER_ENV, "").strip() or ("block" if n >= BLOCK_MIN_DOFS else "arpack")
+        where = f"environment variable {EIGENSOLVER_ENV}"
+    else:
+        where = "eigensolver"
+    if eigensolver not in EIGENSOLVERS[1:]:
+        raise ValueError(f"{where} must be one of {EIGENSOLVERS[1:]}, got {eigensolver!r}")
+    return eigensolver
+
+
 def normal_modes(
     K: sp.spmatrix,
     M: sp.spmatrix,
@@ -119,6 +232,7 @@ def normal_modes(
     max_modes: int = 2000,
     shift_invert: ShiftInvert | None = None,
     fixed_dofs=None,
+    eigensolver: str = "auto",
 ) -> Modes:
     """Modes of (K, M) up to ``cutoff_hz`` (at least ``min_modes`` flexible ones), rigid-body modes first.
 
@@ -131,6 +245,12 @@ def normal_modes(
     `fem.solvers.References`: every reference DOF ``B^T u`` held at 0); the
     shapes are then full-length vectors, zero at ``fixed_dofs``. The Lanczos start vector is
     fixed (``reference_vectors``), so repeated runs give identical modes.
+
+    ``eigensolver``: ``"block"`` (`block_lanczos`, blocks of ``LANCZOS_BLOCK`` solves; ARPACK if it
+    does not converge within ``LANCZOS_BASIS`` x ARPACK's basis, with ``fixed_dofs``, a positive shift
+    or fewer than 10 x that basis DOFs), ``"arpack"`` (``scipy.sparse.linalg.eigsh``, one solve at a
+    time) or ``"auto"``: the environment variable ``CMGPLATE_EIGENSOLVER`` if set, else block from
+    ``BLOCK_MIN_DOFS`` DOFs on (below it the two cost the same, `bench/plate.py --eigen`).
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -138,6 +258,7 @@ def normal_modes(
     from .solvers import References, ShiftInvert, one_blas_thread
 
     n = K.shape[0]
+    method = eigensolver_for(n, eigensolver)
     fixed = None if fixed_dofs is None else References.of(n, fixed_dofs)
     sigma = -((2.0 * np.pi * shift_hz) ** 2) if shift_hz < 0 else (2.0 * np.pi * shift_hz) ** 2
     M = sp.csr_matrix(M)
@@ -159,9 +280,16 @@ def normal_modes(
     k = min(max(min_modes, 1), k_max)
     while True:
         ncv = min(n_free - 1, max(2 * k + 1, k + 40))
-        # ARPACK's vector work is memory bound: BLAS threads only add contention (10x slower on a busy machine)
+        # the vector work is memory bound: BLAS threads only add contention (10x slower on a busy machine)
         with one_blas_thread():
-            vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, ncv=ncv, tol=1e-12, v0=v0)
+            found = None
+            cap = LANCZOS_BLOCK * (LANCZOS_BASIS * ncv // LANCZOS_BLOCK)
+            if shift_invert is not None and fixed is None and n >= 10 * cap and method == "block":
+                found = block_lanczos(shift_invert.solve, K, M, sigma, k, reference_vectors(n, LANCZOS_BLOCK), cap)
+            if found is not None:
+                vals, vecs = found
+            else:
+                vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, ncv=ncv, tol=EIGEN_TOL, v0=v0)
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         n_rigid = count_rigid(vals)

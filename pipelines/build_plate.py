@@ -54,8 +54,9 @@ def mesh_lines(model) -> list[str]:
     return lines + [f"outline           {outline_length(model.mesh):.4f} m: {parts}"]
 
 
-def summary_table(result, out: Path, wall: dict[str, float]) -> str:
-    """Human-readable summary of a build."""
+def summary_table(result, out: Path, wall: dict[str, float], cpu: dict[str, float] | None = None) -> str:
+    """Human-readable summary of a build; ``wall`` and ``cpu`` [s] per step (CPU: user + system of this
+    process, its threads included; ``static``: the forked child's)."""
     m = result.model
     modes = result.modes
     letter = {"rigid": "R", "bending": "B", "in-plane": "P"}
@@ -104,6 +105,8 @@ def summary_table(result, out: Path, wall: dict[str, float]) -> str:
     for note in result.notes:
         lines.append(note if note.startswith("warning:") else f"note: {note}")
     lines.append("wall time [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in wall.items()))
+    if cpu:
+        lines.append("cpu time [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in cpu.items()))
     return "\n".join(lines)
 
 
@@ -132,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.keys:
         print(keys_table())
         return 0
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.process_time()
     try:
         resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
         cfg = PlateConfig.load(args.config, args.overrides)
@@ -166,17 +169,17 @@ def main(argv: list[str] | None = None) -> int:
                         tqdm.write(note, file=sys.stderr)  # above the bar, not on its line
                 bar.update()
                 fault_point("computed")
-                wall = dict(result.timings)
+                wall, cpu = dict(result.timings), dict(result.cpu_timings)
                 out = args.out
                 # the VTU is written by a forked child (it inherits the result: nothing pickled) beside the plate file
                 vtu = ForkedCall(write_modes_vtu, oset.path(f"{out.stem}_modes.vtu"), result) if cfg.output.vtu else None
                 if figures is not None:  # the slowest writer, in the worker started before the build
                     figures.submit(write_summary_png, oset.path(f"{out.stem}_summary.png"), summary_data(result))
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 bar.set_postfix_str(steps[1])
                 try:
                     write_plate(oset.path(out.name), result)
-                    wall["write_h5"] = time.perf_counter() - t0
+                    wall["write_h5"], cpu["write_h5"] = time.perf_counter() - t0, time.process_time() - c0
                     bar.update()
                     if vtu is not None:
                         t0 = time.perf_counter()
@@ -207,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         return exit_bad_input(exc)
     wall["total"] = time.perf_counter() - t_start
-    print(summary_table(result, out, wall))
+    cpu["total"] = time.process_time() - c_start
+    print(summary_table(result, out, wall, cpu))
     print(est.summary() + f"; measured peak {resources.fmt_bytes(resources.peak_rss_bytes())}")
     return 0
 
