@@ -13,7 +13,7 @@ Peak memory of the build (bytes beyond the running interpreter) is modelled as
 
 with ``P`` reference points, ``F`` frequencies, ``m`` modes (``check_mode_search``:
 ``modes.min_modes`` or the asymptotic count below the cut-off, whichever is larger;
-beyond ``MODES_REF`` each mode adds its Lanczos vectors, ``3 x 8 n`` bytes). A mode
+beyond ``MODES_REF`` each mode adds its Lanczos vectors, ``5 x 8 n`` bytes). A mode
 search that would need more than ``fem.config.MAX_MODES`` modes is refused here,
 before anything is built; a search of more modes is priced at ``2 MODE_SECONDS n m^2``
 seconds (the free- and fixed-interface searches). The coefficients are fitted to measured peaks
@@ -194,8 +194,8 @@ def plate_build(config: PlateConfig) -> tuple[Estimate, int]:
     est.add("mesh", ELEMENT_BYTES * n_el, 1e-5 * n_el)
     solve = PEAK_BYTES_PER_DOF * n * (n / N_REF) ** PEAK_EXPONENT
     seconds = SECONDS_REF * (n / N_REF) ** SECONDS_EXPONENT
-    if m > MODES_REF:  # Lanczos basis (ncv = 2 m + 1 vectors of n DOFs) and the m shapes beyond the fitted builds'
-        solve += 8.0 * n * 3 * (m - MODES_REF)
+    if m > MODES_REF:  # Lanczos basis (block Lanczos: about 3.4 m vectors of n DOFs, ARPACK's ncv = 2 m + 1) and
+        solve += 8.0 * n * 5 * (m - MODES_REF)  # the m shapes, beyond the fitted builds'
         seconds += MODE_SECONDS * n * m * m  # the free-interface search; the fixed-interface one costs as much
         seconds += MODE_SECONDS * n * m * m
     frf = 2 * 16.0 * F * (6 * P) ** 2 + 2 * 16.0 * F * m

@@ -139,14 +139,31 @@ def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, s
     of its Gram matrix: ``W = V R``). A Ritz pair ``(theta, Q y)`` has converged when its residual
     ``|| R y_last ||_M`` is at most ``tol x theta``: the test ARPACK applies to its Ritz estimates. Returned
     only if the vectors are M-orthonormal (1e-8) and their Rayleigh quotients ``x^T K x / x^T M x`` equal the
-    eigenvalues (1e-8 of ``max |lambda| + |sigma|``: rigid-body modes' ``x^T K x`` is round-off): a check of the result independent of the recurrence.
-    None also when the basis would exceed ``max_vectors`` vectors or a block loses rank.
+    eigenvalues (1e-8 of ``max |lambda| + |sigma|``: rigid-body modes' ``x^T K x`` is round-off): a check
+    of the result independent of the recurrence. None also when the basis would exceed ``max_vectors``
+    vectors, a block loses rank or the basis does not fit in memory. The basis grows by doubling from
+    ``max_vectors / LANCZOS_BASIS`` rows (ARPACK's), so memory follows the vectors used.
     """
     import scipy.linalg as sla
 
     n, b = start.shape
-    Q = np.empty((max_vectors, n))  # basis vectors as rows, one contiguous row block per step
-    T = np.zeros((max_vectors, max_vectors))  # the recurrence's projection of S^-1 M: block tridiagonal
+    Q = np.empty((0, n))  # basis vectors as rows, one contiguous row block per step
+    T = np.zeros((0, 0))  # the recurrence's projection of S^-1 M: block tridiagonal
+
+    def grow(rows: int) -> bool:
+        """Room for ``rows`` basis vectors in ``Q`` and ``T`` (False when memory refuses)."""
+        nonlocal Q, T
+        if rows <= len(Q):
+            return True
+        rows = min(max_vectors, max(rows, 2 * len(Q), max_vectors // LANCZOS_BASIS))
+        try:
+            Q2, T2 = np.empty((rows, n)), np.zeros((rows, rows))
+        except MemoryError:
+            return False
+        Q2[:len(Q)] = Q
+        T2[:len(T), :len(T)] = T
+        Q, T = Q2, T2
+        return True
 
     def cholesky_qr(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         MW = np.asarray(M @ W)
@@ -173,19 +190,21 @@ def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, s
     m = 0
     while block is not None:
         V, MV, _ = block
+        if not grow(m + b):
+            return None
         Q[m:m + b] = V.T
         W = solve(MV)  # [n, b] = S^-1 M V
         A = MV.T @ W
         T[m:m + b, m:m + b] = 0.5 * (A + A.T)
         m += b
-        before = np.linalg.norm(W, axis=0)
+        before = np.einsum("ij,ij->j", W, W)  # squared norms
         W -= V @ T[m - b:m, m - b:m]
         if m > b:
             W -= Q[m - 2 * b:m - b].T @ T[m - 2 * b:m - b, m - b:m]
         for _ in range(2):
             W -= Q[:m].T @ (Q[:m] @ np.asarray(M @ W))
-            after = np.linalg.norm(W, axis=0)
-            if np.all(after >= before / np.sqrt(2.0)):
+            after = np.einsum("ij,ij->j", W, W)
+            if np.all(after >= 0.5 * before):  # lost at most 1 - 1/sqrt(2) of its norm
                 break
             before = after
         block = m_orthonormal(W, m)
@@ -202,7 +221,7 @@ def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, s
             rayleigh = np.einsum("im,im->m", X, np.asarray(K @ X)) / np.einsum("im,im->m", X, MX)
             agree = np.abs(rayleigh - lam) <= 1e-8 * (np.abs(lam).max() + abs(sigma))
             return (lam, X) if orthonormal and np.all(agree) else None
-        if m + b > max_vectors:
+        if m + b > max_vectors or not grow(m + b):
             return None
         T[m:m + b, m - b:m] = R
         T[m - b:m, m:m + b] = R.T
