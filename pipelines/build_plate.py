@@ -27,6 +27,7 @@ from fem.estimate import LONG_RUN_S, check_mode_search, plate_file_write
 from fem.estimate import plate_build as plate_estimate
 from fem.export import summary_data, write_modes_vtu, write_summary_png
 from fem.mesh import boundary_lengths, outline_length
+from fem.modal import eigensolver_for
 from fem.plate_file import write_plate
 
 DEFAULT_OUT = Path("out/plate.h5")
@@ -140,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         resources.set_budget(resources.parse_bytes(args.max_memory) if args.max_memory else None)
         cfg = PlateConfig.load(args.config, args.overrides)
         est, n_dof = plate_estimate(cfg)
+        eigensolver_for(n_dof)  # a bad CMGPLATE_EIGENSOLVER is refused before any work
         est.add("write plate file", plate_file_write(cfg, n_dof), 0.0)
         resources.check(est, {
             "mesh": f"coarsen the mesh (mesh.element_size, mesh.edge_size: about {n_dof} DOFs)",

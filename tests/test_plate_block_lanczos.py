@@ -82,3 +82,12 @@ def test_eigensolver_choice(monkeypatch):
         eigensolver_for(10)
     with pytest.raises(ValueError, match="eigensolver must be one of"):
         eigensolver_for(10, "fast")
+
+
+def test_bad_eigensolver_variable_exits_2_before_any_work(monkeypatch, tmp_path, capsys):
+    from pipelines import build_plate
+
+    monkeypatch.setenv(EIGENSOLVER_ENV, "fast")
+    assert build_plate.main(["--out", str(tmp_path / "plate.h5"), "--quiet"]) == 2
+    assert f"environment variable {EIGENSOLVER_ENV} must be one of" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
