@@ -48,11 +48,11 @@ if TYPE_CHECKING:
 RIGID_TOL = 1e-6  # rigid-body mode: |lambda| <= RIGID_TOL x first flexible lambda (frequency ratio 1e-3)
 DEGENERATE_TOL = 1e-8  # eigenvalues closer than this (relative) share one canonical basis
 EIGEN_TOL = 1e-12  # converged: Ritz residual of S^-1 M below EIGEN_TOL x its eigenvalue (ARPACK's tol, the same test)
-LANCZOS_BLOCK = 4  # block size: a block of 4 solves costs 1.6x one solve (CHOLMOD, pyramid plate), needs 1.4x the vectors
+LANCZOS_BLOCK = 4  # block size: 4 solves at once cost 1.6x one (CHOLMOD, pyramid plate); needs 1.4x the vectors
 EIGENSOLVERS = ("auto", "block", "arpack")
 EIGENSOLVER_ENV = "CMGPLATE_EIGENSOLVER"  # forces "block" or "arpack" where normal_modes is asked for "auto"
 BLOCK_MIN_DOFS = 40_000  # "auto": block Lanczos from here on (default plate, 22 k DOFs: as fast as ARPACK; pyramid
-# plate, 76 k DOFs: 0.7 x ARPACK's time)
+# plate, 76 k DOFs: 0.8 x ARPACK's CPU time in the build, docs/scale.md)
 ILL_CONDITIONED = 1e3  # a Lanczos block whose Cholesky factor is worse conditioned is orthonormalized twice
 LANCZOS_BASIS = 3  # block basis capped at 3 x ARPACK's ncv vectors (it needs 1.4-2.1 x), then ARPACK takes over
 
@@ -135,7 +135,7 @@ def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, s
     once per vector: that reading is what a shift-invert eigen solve costs. ``start`` [n, b]: the first
     block (fixed, so results are reproducible). Each new block is taken orthogonal to the last two blocks
     (the block tridiagonal recurrence ``T``) and to the whole basis (classical Gram-Schmidt, a second pass
-    where the first removed more than ``1 - 1/sqrt 2`` of a column's norm), then M-orthonormalized (Cholesky
+    when the two left less than ``1/sqrt 2`` of a column's norm after the solve), then M-orthonormalized (Cholesky
     of its Gram matrix: ``W = V R``). A Ritz pair ``(theta, Q y)`` has converged when its residual
     ``|| R y_last ||_M`` is at most ``tol x theta``: the test ARPACK applies to its Ritz estimates. Returned
     only if the vectors are M-orthonormal (1e-8) and their Rayleigh quotients ``x^T K x / x^T M x`` equal the
@@ -204,7 +204,7 @@ def block_lanczos(solve, K: sp.spmatrix, M: sp.spmatrix, sigma: float, k: int, s
         for _ in range(2):
             W -= Q[:m].T @ (Q[:m] @ np.asarray(M @ W))
             after = np.einsum("ij,ij->j", W, W)
-            if np.all(after >= 0.5 * before):  # lost at most 1 - 1/sqrt(2) of its norm
+            if np.all(after >= 0.5 * before):  # kept at least 1/sqrt(2) of its norm (squares: 1/2)
                 break
             before = after
         block = m_orthonormal(W, m)
