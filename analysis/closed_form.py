@@ -109,31 +109,35 @@ def _magnitude(a: NDArray) -> NDArray[np.float64]:
 
 
 def _row_column_max(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``max(max_k a[..., j, k], max_k a[..., k, j])`` [..., m] of a stack ``a [..., m, m]`` (m whole-stack
-    maxima: faster than reductions over the short axes)."""
-    b = np.maximum(a, np.swapaxes(a, -1, -2))
-    s = b[..., 0].copy()
+    """``max(max_k a[..., j, k], max_k a[..., k, j])`` [..., m] of a stack ``a [..., m, m]`` (2m whole-stack
+    maxima of columns and rows: faster than reductions over the short axes, and no temporary of a's size)."""
+    s, c = a[..., :, 0].copy(), a[..., 0, :].copy()
     for j in range(1, a.shape[-1]):
-        np.maximum(s, b[..., j], out=s)
-    return s
+        np.maximum(s, a[..., :, j], out=s)
+        np.maximum(c, a[..., j, :], out=c)
+    return np.maximum(s, c, out=s)
 
 
 def _largest(a: NDArray) -> NDArray[np.float64]:
-    """Largest ``max(|Re|, |Im|)`` of each stacked matrix ``[..., m, k]``."""
+    """Largest ``max(|Re|, |Im|)`` of each stacked matrix ``[..., m, k]`` (the largest and the smallest real
+    and imaginary part: no temporary of a's size)."""
     v = np.ascontiguousarray(a).view(np.float64)
-    return np.abs(v.reshape(v.shape[:-2] + (-1,))).max(axis=-1)
+    v = v.reshape(v.shape[:-2] + (-1,))
+    return np.maximum(v.max(axis=-1), np.negative(v.min(axis=-1)))
 
 
-def solve(A: NDArray, B: NDArray, what: str) -> NDArray[np.complex128]:
+def solve(A: NDArray, B: NDArray, what: str, overwrite_a: bool = False) -> NDArray[np.complex128]:
     """``A^-1 B`` for stacks ``A [..., m, m]``, ``B [..., m, k]`` (broadcast), equilibrated and checked.
 
     ``D A D y = D B``, ``X = D y`` with ``D = diag(1/sqrt(s))``, ``s_j`` the largest magnitude in row or
-    column j (so every row and column of ``DAD`` has an entry of magnitude about 1); `solve_scaled` checks."""
+    column j (so every row and column of ``DAD`` has an entry of magnitude about 1); `solve_scaled` checks.
+    ``overwrite_a``: ``DAD`` is written into A (a temporary of the caller's: one array less to allocate)."""
     a = _magnitude(A)
     s = _row_column_max(a)
     s[~(s > 0)] = 1.0
     d = 1.0 / np.sqrt(s)
-    y = solve_scaled(A * (d[..., :, None] * d[..., None, :]), B * d[..., :, None], what)
+    dd = np.multiply(d[..., :, None], d[..., None, :], out=a if a.shape == A.shape else None)  # a done with
+    y = solve_scaled(np.multiply(A, dd, out=A if overwrite_a else None), B * d[..., :, None], what)
     y *= d[..., :, None]
     return y
 
@@ -276,11 +280,11 @@ class _Side:
         Z = dynamic_stiffness(omega, part.M, part.K, part.C, part.G)  # [n, 12, 12]
         E = np.zeros((len(labels), 6))
         E[g, np.arange(6)] = 1.0
-        X = solve(np.swapaxes(Z, -1, -2), E, "substructure I")  # [n, 12, 6]: X[:, a, i] = Y_I[g_i, a]
+        X = solve(np.swapaxes(Z, -1, -2), E, "substructure I", overwrite_a=True)  # [n, 12, 6]: X[:, a, i] = Y_I[g_i, a]
         Yg = np.swapaxes(X, -1, -2)  # rows g of Y_I [n, 6, 12]
         joint = cmg.gimbal_connection_part(params)
         eye = np.eye(6)
-        Gamma = solve(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint")
+        Gamma = solve(dynamic_stiffness(omega, joint.M, joint.K, joint.C), eye, "gimbal joint", overwrite_a=True)
         self.P = Yg[:, :, g] + Gamma
         b = Yg[:, :, fw]
         self.b = b if forces is None else b @ forces[:, :, None]
@@ -288,7 +292,8 @@ class _Side:
         self.inverse_transfer = point_transfer(-offset)  # T_c^-1 exactly
         if flexible:
             Tr = point_transfer(offset)
-            Y = solve(dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G), eye, "bracket")
+            Y = solve(dynamic_stiffness(omega, bracket.M, bracket.K, bracket.C, bracket.G), eye, "bracket",
+                      overwrite_a=True)
             self.Y11, self.Y21, self.Y12 = Y, Tr @ Y, Y @ Tr.T
             self.Y22 = self.Y21 @ Tr.T
 
@@ -389,7 +394,8 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
             B22[:, sl, sl], B21[:, sl, sl], B12[:, sl, sl] = T0 @ side.Y22 @ T0.T, T0 @ side.Y21, side.Y12 @ T0.T
         Q[:, sl, sl] = side.Y11
     H_mm, H_pm = Hc[:, :m, :m], Hc[:, m:, :m]
-    lam1 = solve(B22 + H_mm, B21, "bracket-structure mounts")  # mount loads per c1 load [n, 6N, 6N]
+    B22 += H_mm
+    lam1 = solve(B22, B21, "bracket-structure mounts", overwrite_a=True)  # mount loads per c1 load [n, 6N, 6N]
     Q -= B12 @ lam1
     accel = (H_mm @ lam1) * (-(w**2))[:, None, None]
     disp_p = H_pm @ lam1 if out.point_disp is not None else None
