@@ -137,7 +137,9 @@ def solve(A: NDArray, B: NDArray, what: str, overwrite_a: bool = False) -> NDArr
     s[~(s > 0)] = 1.0
     d = 1.0 / np.sqrt(s)
     dd = np.multiply(d[..., :, None], d[..., None, :], out=a if a.shape == A.shape else None)  # a done with
-    y = solve_scaled(np.multiply(A, dd, out=A if overwrite_a else None), B * d[..., :, None], what)
+    # a constant real B (unit columns): max |B_jk d_j| per sample is max_j (d_j max_k |B_jk|), the same value
+    size = None if B.ndim > 2 or np.iscomplexobj(B) else (d * np.abs(B).max(axis=-1)).max(axis=-1)
+    y = solve_scaled(np.multiply(A, dd, out=A if overwrite_a else None), B * d[..., :, None], what, size)
     y *= d[..., :, None]
     return y
 
