@@ -421,8 +421,8 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
     cols = N * k
     P_flat = [_flat(t, 6) for t in P_terms]  # [6, n * 72]: a block's samples are a slice of columns
     b_flat = [_flat(t, 3) for t in b_terms]  # [3, n * 12 k]
-    outputs = [(a, r) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel), (out.point_disp, disp_p))
-               if a is not None and r is not None]
+    outputs = [(a, _own_loop(r)) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel),
+                                               (out.point_disp, disp_p)) if a is not None and r is not None]
     blocks = _blocks(T, n, N, cols)
     most = max((tb.stop - tb.start) * (fb.stop - fb.start) for tb, fb in blocks)
     S_work, rhs_work = np.empty((most, m, m), dtype=np.complex128), np.empty((most, m, cols), dtype=np.complex128)
@@ -445,6 +445,16 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
         fs = slice(ch.start + fb.start, ch.start + fb.stop)
         for a, r in outputs:  # [nt, nf, 6 (N or P), N k] views of the results
             np.matmul(r[fb], y, out=a[tb, fs].reshape((nt, nf, -1, cols), copy=False))
+
+
+def _own_loop(a: NDArray) -> NDArray:
+    """``a`` [..., m, k] as a view with an inner stride of two entries (a copy into every other column of a
+    buffer): ``numpy.matmul`` then multiplies the small matrices in its own loop, the same values, instead of one
+    OpenBLAS call per matrix, whose buffer lock keeps the two threads waiting on each other."""
+    buffer = np.empty(a.shape[:-1] + (2 * a.shape[-1],), dtype=a.dtype)
+    view = buffer[..., ::2]
+    view[...] = a
+    return view
 
 
 def _interface_scaling(Q: NDArray, P: list[NDArray]) -> NDArray[np.float64]:
