@@ -69,7 +69,7 @@ CONDITION_LIMIT = 1e8
 """Condition estimate above which a solve is left to the engine (cond_limit 1e12 interfaces, 1e13 parts and joints)."""
 _MARGIN = 1.0 - 1e-9
 """The whole-stack test of `solve_scaled` passes only this far inside the limit (rounding of the per-sample test)."""
-CHUNK_FREQUENCIES = 2400
+CHUNK_FREQUENCIES = 600
 """Most frequencies per chunk: each chunk is computed on its own (one thread) from the parts to the results."""
 SPLIT_FREQUENCIES = 256
 """Grids of this many frequencies or more are computed in two chunks at least."""
@@ -421,8 +421,9 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
     cols = N * k
     P_flat = [_flat(t, 6) for t in P_terms]  # [6, n * 72]: a block's samples are a slice of columns
     b_flat = [_flat(t, 3) for t in b_terms]  # [3, n * 12 k]
-    outputs = [(a, _own_loop(r)) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel),
-                                               (out.point_disp, disp_p)) if a is not None and r is not None]
+    own = _own_loop if cols > 1 else (lambda r: r)  # one column: numpy's matrix-vector product (BLAS) as before
+    outputs = [(a, own(r)) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel),
+                                         (out.point_disp, disp_p)) if a is not None and r is not None]
     blocks = _blocks(T, n, N, cols)
     most = max((tb.stop - tb.start) * (fb.stop - fb.start) for tb, fb in blocks)
     S_work, rhs_work = np.empty((most, m, m), dtype=np.complex128), np.empty((most, m, cols), dtype=np.complex128)
