@@ -421,7 +421,7 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
     cols = N * k
     P_flat = [_flat(t, 6) for t in P_terms]  # [6, n * 72]: a block's samples are a slice of columns
     b_flat = [_flat(t, 3) for t in b_terms]  # [3, n * 12 k]
-    own = _own_loop if cols > 1 else (lambda r: r)  # one column: numpy's matrix-vector product (BLAS) as before
+    own = _own_loop if cols > 1 else (lambda r: r)  # one column: numpy's matrix-vector BLAS call, as before
     outputs = [(a, own(r)) for a, r in ((out.mount_load, lam1), (out.mount_accel, accel),
                                          (out.point_disp, disp_p)) if a is not None and r is not None]
     blocks = _blocks(T, n, N, cols)
@@ -450,8 +450,10 @@ def _chunk(sources, spins, forces, omega, H, coefs, rigid, out: Coupled, ch: sli
 
 def _own_loop(a: NDArray) -> NDArray:
     """``a`` [..., m, k] as a view with an inner stride of two entries (a copy into every other column of a
-    buffer): ``numpy.matmul`` then multiplies the small matrices in its own loop, the same values, instead of one
-    OpenBLAS call per matrix, whose buffer lock keeps the two threads waiting on each other."""
+    buffer): ``numpy.matmul`` then multiplies the small matrices in its own loop instead of one OpenBLAS call per
+    matrix, whose buffer lock keeps the two threads waiting on each other. For the 6 x 6 products of the
+    transfers its sums are OpenBLAS's bit for bit here; a one-column product (OpenBLAS's matrix-vector kernel)
+    rounds differently, so `_chunk` keeps numpy's BLAS call there."""
     buffer = np.empty(a.shape[:-1] + (2 * a.shape[-1],), dtype=a.dtype)
     view = buffer[..., ::2]
     view[...] = a
