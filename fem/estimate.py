@@ -36,6 +36,8 @@ PEAK_EXPONENT = -0.05
 SECONDS_REF = 9.0  # default build (compute) on the shared 2-core development machine at load ~6 (bench/scale.py)
 SECONDS_EXPONENT = 0.9  # fitted over 22 k - 1 M DOFs there (PARDISO; 1 M DOFs: 273 s)
 MODES_REF = 20  # modes of the builds the coefficients were fitted to (modes.min_modes, default cut-off)
+FRF_SECONDS = 4e-9  # s per frequency, mode and reference-DOF pair of the modal FRF and the Craig-Bampton step (the
+# pyramid plate, 4801 frequencies x 20 modes x 42^2: 0.30 s measured quiet on the 2-core AMD EPYC VM; 2x margin)
 MODE_SECONDS = 1.5e-7  # s per DOF and mode^2 of one mode search (bench/mode_search.py: 5e-8 .. 1.44e-7 at load 9-11)
 LONG_RUN_S = 60.0  # a build estimated longer than this is announced before it starts
 ELEMENT_BYTES = 2.0e3  # per element: connectivity, quadrature data (mesh step)
@@ -68,7 +70,8 @@ def rectangle_elements(config: PlateConfig) -> tuple[int, int]:
 
     g, m = config.geometry, config.mesh
     lx, ly = [], []
-    for fp in config.footprints() + config.response_points_footprints():
+    # the footprints that grade the mesh (fem.build.make_mesh): sensor points measure the mesh, they do not shape it
+    for fp in config.footprints() + [fp for fp in config.response_points_footprints() if fp.kind != "sensor"]:
         x0, x1, y0, y1 = fp.bounds()
         hf = min(fp.size / 4.0 if m.edge_size is None else m.edge_size, m.element_size)
         lx += [(x0, hf), (x1, hf)]
@@ -200,7 +203,7 @@ def plate_build(config: PlateConfig) -> tuple[Estimate, int]:
         seconds += MODE_SECONDS * n * m * m
     frf = 2 * 16.0 * F * (6 * P) ** 2 + 2 * 16.0 * F * m
     est.add("model, modes, static solves", solve, seconds)
-    est.add("FRF", 0.5 * solve + frf, 2e-7 * F * m * (6 * P) ** 2)
+    est.add("FRF", 0.5 * solve + frf, FRF_SECONDS * F * m * (6 * P) ** 2)
     return est, n
 
 

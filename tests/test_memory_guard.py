@@ -19,11 +19,18 @@ from pipelines.cmg_plate import transfers
 from pipelines.estimate import couple_run
 
 
-@pytest.mark.parametrize("sets", [[], ["mesh.element_size=0.1", "mesh.edge_size=0.025"],
-                                  ["mesh.edge_size=0.002", "mesh.growth=1.2"]])
-def test_dof_count_before_meshing_is_the_mesh(sets):
-    """DOFs estimated from the configuration = 5 x Q9 nodes of the mesh the mesher makes."""
-    cfg = PlateConfig.load(overrides=sets)
+PYRAMID = "pipelines/clusters/pyramid4_plate.toml"  # four mounts, three sensor points (which do not grade the mesh)
+
+
+@pytest.mark.parametrize("path, sets", [(None, []), (None, ["mesh.element_size=0.1", "mesh.edge_size=0.025"]),
+                                        (None, ["mesh.edge_size=0.002", "mesh.growth=1.2"]), (PYRAMID, []),
+                                        (PYRAMID, ["response_points.0.kind=footprint"])])
+def test_dof_count_before_meshing_is_the_mesh(path, sets):
+    """DOFs estimated from the configuration = 5 x Q9 nodes of the mesh the mesher makes (sensor points leave
+    the mesh alone, a footprint point grades it)."""
+    from pathlib import Path
+
+    cfg = PlateConfig.load(None if path is None else Path(__file__).resolve().parents[1] / path, sets)
     _, n = plate_build(cfg)
     m = make_mesh(cfg)
     assert n == 5 * (m.nvertices + m.nfacets + m.nelements)
