@@ -97,8 +97,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--compress", choices=sorted(COMPRESSIONS), default=DEFAULT_COMPRESSION,
                    help=f"filter of the large datasets in results.h5 (default {DEFAULT_COMPRESSION}: fastest, "
-                        "about 103 MB on the defaults; gzip: about 71 MB, readable by every HDF5 tool, 6-10x "
-                        "the write time; lzf: in between, needs h5py or a plugin)")
+                        "about 103 MB on the defaults; gzip: about 69 MB, readable by every HDF5 tool, about "
+                        "1.5x the write time; lzf: about 78 MB, slower than gzip, needs h5py or a plugin)")
     p.add_argument("--allow-stale", action="store_true", help="use a plate file built by another software version")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--max-memory", metavar="SIZE", help="refuse to start if the estimated peak memory exceeds SIZE "
