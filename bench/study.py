@@ -44,14 +44,17 @@ def spec_text(n_cmg: int, n_plates: int) -> str:
 
 
 def serial(spec, cache: Path) -> float:
-    """The same cases in a plain loop: each plate built once, then every case analysed."""
+    """The same cases in a plain loop, plate by plate as a careful script would: each plate built once, then
+    its cases analysed (in case order the plates alternate, and with more plates than
+    `pipelines.study.case.cached_plate` keeps, every case would read its plate file again)."""
     t0 = time.perf_counter()
-    plates: dict[tuple, str] = {}
+    by_plate: dict[tuple, list[dict]] = {}
     for c in case_inputs(spec):
-        key = tuple(c["plate"])
-        if key not in plates:
-            plates[key] = ensure_plate(c["plate"], None, str(cache))["path"]
-        analyse(c, plates[key])
+        by_plate.setdefault(tuple(c["plate"]), []).append(c)
+    for cases in by_plate.values():
+        path = ensure_plate(cases[0]["plate"], None, str(cache))["path"]
+        for c in cases:
+            analyse(c, path)
     return time.perf_counter() - t0
 
 
