@@ -3,8 +3,8 @@
     python bench/study.py            # 1 000 CMG-only cases; 20 plates x 50 CMG variants
     python bench/study.py --quick    # 200 cases; 4 plates x 25 CMG variants
 
-Rows: the study on a local Dask cluster with 1 and 2 worker processes, and the
-serial loop (``pipelines.study.case.analyse`` called in this process, each
+Rows: the study on a local Dask cluster with 1 and 2 worker processes, the study runner without Dask
+(``--workers 0``: the same journal and study file, cases run in this process), and the serial loop (``pipelines.study.case.analyse`` called in this process, each
 plate built once, as a careful script would), in one run on the same cases.
 Plates are the coarse test plate (0.1 m elements) so that the plate-varying
 study measures orchestration and reuse, not one large FE build.
@@ -74,13 +74,13 @@ def main() -> None:
         text = spec_text(n_cmg, n_plates)
         spec = parse_spec(tomllib.loads(text), text)
         n = n_cmg * n_plates
-        for runner in ("serial loop", "dask, 1 worker", "dask, 2 workers"):
+        for runner in ("serial loop", "runner, --workers 0 (no Dask)", "dask, 1 worker", "dask, 2 workers"):
             tmp = Path(tempfile.mkdtemp(prefix="bench_study_"))
             try:
                 if runner == "serial loop":
                     wall = serial(spec, tmp / "cache")
                 else:
-                    w = int(runner.split(",")[1].split()[0])
+                    w = 0 if "--workers 0" in runner else int(runner.split(",")[1].split()[0])
                     t0 = time.perf_counter()
                     run = run_study(spec, tmp / "out", cache=tmp / "cache", workers=w, progress=False)
                     wall = time.perf_counter() - t0
@@ -88,7 +88,7 @@ def main() -> None:
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
             rows.append((label, n, n_plates, runner, wall))
-            print(f"  {label:14s} {runner:16s} {wall:8.1f} s", flush=True)
+            print(f"  {label:14s} {runner:30s} {wall:8.1f} s", flush=True)
     print(f"\nload average {os.getloadavg()[0]:.2f} at the end (2-core machine: ~2 means both cores busy)\n")
     print("| study | cases | plate builds | runner | wall [s] | cases/s | vs serial |")
     print("|---|---|---|---|---|---|---|")

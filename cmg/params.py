@@ -7,6 +7,8 @@ Keys are dotted paths, e.g. ``"flywheel.mass"``, ``"imbalance.static"``,
 
 from __future__ import annotations
 
+import functools
+
 import dataclasses
 import math
 import tomllib
@@ -197,9 +199,9 @@ class CMGParams:
     # -- construction -------------------------------------------------------
     @classmethod
     def default(cls) -> "CMGParams":
-        """The project defaults (cmg/defaults.toml = the table of docs/design.md section 6)."""
-        text = resources.files("cmg").joinpath("defaults.toml").read_text(encoding="utf-8")
-        return cls._from_nested(tomllib.loads(text), base=None, source="cmg/defaults.toml")
+        """The project defaults (cmg/defaults.toml = the table of docs/design.md section 6), read and checked
+        once per process (the parameters are immutable, so every caller may share them)."""
+        return _defaults(cls)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "CMGParams":
@@ -318,3 +320,10 @@ class CMGParams:
     def replace(self, **changes: Any) -> "CMGParams":
         """``dataclasses.replace`` with validation (sections or scalars)."""
         return dataclasses.replace(self, **changes)
+
+
+@functools.lru_cache(maxsize=None)
+def _defaults(cls: type) -> CMGParams:
+    """`CMGParams.default` of ``cls`` (parsed once: a study asks for it once per case)."""
+    text = resources.files("cmg").joinpath("defaults.toml").read_text(encoding="utf-8")
+    return cls._from_nested(tomllib.loads(text), base=None, source="cmg/defaults.toml")

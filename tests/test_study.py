@@ -224,6 +224,17 @@ values = [5000.0, 6000.0]
     assert (run2.n_done, run2.n_plates_built) == (4, 0)
     a, b = load_study(run.store_path)["data"], load_study(run2.store_path)["data"]
     assert np.array_equal(a["load_flexible"], b["load_flexible"])
+    # --workers 0: no Dask, the plate built and the cases run in this process (a fresh copy of the cache: the
+    # damping 0.02 plate is built again here), the same study file contents
+    fresh = tmp_path / "cache0"
+    shutil.copytree(cache, fresh)
+    run0 = run_study(spec, tmp_path / "o0", cache=fresh, workers=0, progress=False)
+    assert (run0.n_done, run0.n_failed, run0.n_plates_built) == (4, 0, 1)
+    c = load_study(run0.store_path)["data"]
+    for k in ("load_flexible", "load_rigid", "accel_flexible", "status"):
+        assert np.array_equal(a[k], c[k]), k
+    with pytest.raises(StudyError, match="takes no --scheduler"):
+        run_study(spec, tmp_path / "o3", cache=fresh, workers=0, scheduler="tcp://127.0.0.1:9", progress=False)
     # the study's cached plate equals what python -m pipelines.build_plate writes for the same keys
     from fem.plate_file import read_plate
     from pipelines import build_plate

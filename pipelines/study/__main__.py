@@ -27,7 +27,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="plate-file cache shared by studies (default out/plate_cache)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                                        "(default: a local cluster on this machine)")
-    p.add_argument("--workers", type=int, help="local cluster: number of worker processes (default: one per core)")
+    p.add_argument("--workers", type=int, help="local cluster: number of worker processes (default: one per core); "
+                                               "0: no Dask, the cases run in this process plate by plate (the "
+                                               "quickest for short studies on a small machine)")
     p.add_argument("--memory-limit", default="auto", help="local cluster: memory limit per worker, e.g. 4GiB (default auto)")
     p.add_argument("--resume", action="store_true", help="continue a study from its journal (finished cases are kept)")
     p.add_argument("--yes", action="store_true", help="run a study larger than study.max_cases")
@@ -45,8 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         spec = load_spec(args.study)
-        if args.workers is not None and args.workers < 1:
-            raise StudyError(f"--workers {args.workers}: expected a positive number of worker processes")
+        if args.workers is not None and args.workers < 0:
+            raise StudyError(f"--workers {args.workers}: expected 0 (no Dask: run in this process) or a positive "
+                             "number of worker processes")
         out = args.out or Path("out") / f"study_{spec.name}"
         from .runner import run_study
 

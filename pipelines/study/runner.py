@@ -144,6 +144,8 @@ def run_study(spec: StudySpec, out: str | Path, *, cache: str | Path, scheduler:
     ``yes``), unknown keys, the folder (and on resume every journal part), and the
     scheduler connection; only then are cases journalled. ``processes=False``
     runs the local cluster's workers as threads of this process (quick to start; for tests).
+    ``workers=0`` (no ``scheduler``) uses no Dask at all: the plates are built and the cases run in this
+    process, plate by plate, journalled as they finish (the quickest on a small machine for short studies).
     """
     t_start = time.perf_counter()
     memory_limit = check_memory_limit(memory_limit)
@@ -171,9 +173,15 @@ def run_study(spec: StudySpec, out: str | Path, *, cache: str | Path, scheduler:
             bad_plate[c["case_id"]] = error
         else:
             digest_of[c["case_id"]] = digest
+    if workers is not None and workers < 0:
+        raise StudyError(f"--workers {workers}: expected 0 (no Dask: run in this process) or a number of workers")
+    serial = workers == 0
+    if serial and scheduler:
+        raise StudyError("--workers 0 runs the study in this process: it takes no --scheduler")
     store = StudyStore(out)
     store.check(spec, resume)
-    client, cluster = _client(scheduler, workers, memory_limit, connect_timeout_s, processes)
+    client, cluster = (None, None) if serial else _client(scheduler, workers, memory_limit, connect_timeout_s,
+                                                          processes)
     try:
         finished = store.open(spec, len(cases), resume)
         pending = [c for c in cases if c["case_id"] not in finished]
@@ -189,6 +197,11 @@ def run_study(spec: StudySpec, out: str | Path, *, cache: str | Path, scheduler:
         if failed_now:
             store.record_cases(failed_now, {})
             n_failed = len(failed_now)
+        if serial:
+            n_done, n_failed_here, n_built = _run_here(groups, cache, store, digest_of, len(pending) - n_failed,
+                                                       len(cases), len(finished) + n_failed, progress, on_result)
+            n_failed += n_failed_here
+            groups = {}
         tag = spec.digest()[:8]
         futures = []
         for d, members in groups.items():
@@ -203,11 +216,13 @@ def run_study(spec: StudySpec, out: str | Path, *, cache: str | Path, scheduler:
             for chunk in _chunks(members, chunk_size(len(pending), _n_workers(client))):
                 futures.append(client.submit(run_cases, chunk, plate,
                                              key=f"cases-{spec.name}-{chunk[0]['case_id']}-{tag}", pure=False))
-        n_done, n_failed_here, n_built = _collect(futures, store, digest_of, len(pending) - n_failed,
-                                                  len(cases), len(finished) + n_failed, progress, on_result)
-        n_failed += n_failed_here
+        if not serial:
+            n_done, n_failed_here, n_built = _collect(futures, store, digest_of, len(pending) - n_failed,
+                                                      len(cases), len(finished) + n_failed, progress, on_result)
+            n_failed += n_failed_here
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     path = store.consolidate(spec, cases)
@@ -248,27 +263,59 @@ def _client(scheduler: str | None, workers: int | None, memory_limit: str, timeo
     return Client(cluster), cluster
 
 
+class _Tally:
+    """Journals each finished task (a plate build or a chunk of cases) and counts; drives the progress bar."""
+
+    def __init__(self, store: StudyStore, digest_of: dict[int, str], n_pending: int, n_total: int, n_before: int,
+                 progress: bool, on_result):
+        self.store, self.digest_of, self.n_pending, self.on_result = store, digest_of, n_pending, on_result
+        self.done = self.failed = self.built = 0
+        self.bar = tqdm(total=n_total, initial=n_before, desc="study", unit="case", disable=not progress)
+
+    def add(self, res) -> None:
+        if isinstance(res, dict):  # a plate build
+            self.store.record_plate(res)
+            self.built += bool(res.get("built"))
+            return
+        self.store.record_cases(res, self.digest_of)
+        for r in res:
+            if r["status"] == "done":
+                self.done += 1
+            else:
+                self.failed += 1
+            if self.on_result is not None:
+                self.on_result(r)
+        self.bar.set_postfix_str(f"done {self.done} failed {self.failed} "
+                                 f"remaining {self.n_pending - self.done - self.failed}", refresh=False)
+        self.bar.update(len(res))
+
+    def close(self) -> tuple[int, int, int]:
+        self.bar.close()
+        return self.done, self.failed, self.built
+
+
 def _collect(futures, store: StudyStore, digest_of: dict[int, str], n_pending: int, n_total: int,
              n_before: int, progress: bool, on_result) -> tuple[int, int, int]:
     from distributed import as_completed
 
-    done = failed = built = 0
-    bar = tqdm(total=n_total, initial=n_before, desc="study", unit="case", disable=not progress)
+    tally = _Tally(store, digest_of, n_pending, n_total, n_before, progress, on_result)
     for fut in as_completed(futures):
-        res = fut.result()
-        if isinstance(res, dict):  # a plate build
-            store.record_plate(res)
-            built += bool(res.get("built"))
-            continue
-        store.record_cases(res, digest_of)
-        for r in res:
-            if r["status"] == "done":
-                done += 1
-            else:
-                failed += 1
-            if on_result is not None:
-                on_result(r)
-        bar.set_postfix_str(f"done {done} failed {failed} remaining {n_pending - done - failed}", refresh=False)
-        bar.update(len(res))
-    bar.close()
-    return done, failed, built
+        tally.add(fut.result())
+    return tally.close()
+
+
+def _run_here(groups: dict[str, list[dict]], cache: Path, store: StudyStore, digest_of: dict[int, str],
+              n_pending: int, n_total: int, n_before: int, progress: bool, on_result) -> tuple[int, int, int]:
+    """``--workers 0``: each plate built (or taken from the cache) in this process, then its cases, in chunks
+    journalled as they finish (the same records as the Dask path)."""
+    tally = _Tally(store, digest_of, n_pending, n_total, n_before, progress, on_result)
+    for d, members in groups.items():
+        first = members[0]
+        if is_cached(cache, d):
+            plate = {"digest": d, "path": str(cached_path(cache, d)), "built": False, "build_time_s": 0.0, "error": ""}
+        else:
+            plate = ensure_plate(first["plate"], first["plate_config"], str(cache))
+            tally.add(plate)
+        for chunk in _chunks(members, chunk_size(n_pending, 1)):
+            tally.add(run_cases(chunk, plate))
+    return tally.close()

@@ -189,10 +189,15 @@ class StudyStore:
 
     def journal_entries(self, n_angles: int | None = None) -> dict[int, Path]:
         """Case id -> the journal part that holds it (every part checked by `read_part`)."""
-        out: dict[int, Path] = {}
+        return {i: p for i, (p, _) in self._parts(n_angles).items()}
+
+    def _parts(self, n_angles: int | None = None) -> dict[int, tuple[Path, dict[str, np.ndarray]]]:
+        """Case id -> (the journal part that holds it, that part's checked arrays); each part read once."""
+        out: dict[int, tuple[Path, dict[str, np.ndarray]]] = {}
         for p in sorted(self.journal.glob("part_*.npz")):
-            for i in read_part(p, n_angles)["case_ids"]:
-                out[int(i)] = p
+            z = read_part(p, n_angles)
+            for i in z["case_ids"]:
+                out[int(i)] = (p, z)
         return out
 
     # --------------------------------------------------------------- journal
@@ -238,11 +243,8 @@ class StudyStore:
         wall = np.full(n, np.nan)
         digest = np.full(n, "", dtype=object)
         outputs: dict[str, list] = {}
-        for part in sorted(set(self.journal_entries(len(spec.angles_deg)).values())):
-            z = read_part(part, len(spec.angles_deg))
-            for i in (int(c) for c in z["case_ids"]):
-                if i >= n:
-                    continue
+        for i, (_, z) in sorted(self._parts(len(spec.angles_deg)).items()):
+            if i < n:
                 meta = json.loads(str(z[f"c{i}_meta"]))
                 status[i], error[i], wall[i], digest[i] = (meta["status"], meta["error"], meta["wall_time_s"],
                                                            meta["plate_digest"])
