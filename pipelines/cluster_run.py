@@ -183,7 +183,7 @@ def run_cluster(args) -> int:
                 if figures is not None:
                     for func, fargs in report.figure_jobs(oset, d, plate_path):
                         figures.submit(func, *fargs)
-                write_results(oset / "results.h5", CoupleResults(d, attrs))
+                write_results(oset / "results.h5", CoupleResults(d, attrs), args.compress)
                 report.write_csv(oset / "cluster_jitter.csv", table)
                 report.write_csv(oset / "cluster_harmonics.csv", harmonic_rows(d))
                 budget = None if payloads is None else pointing_budget.compute(d, *payloads, plate_path)

@@ -395,6 +395,16 @@ def main(argv: list[str] | None = None) -> int:
         return exit_bad_input(ValueError("--isolator is for the single CMG: with --cluster give each CMG its isolator "
                                          "in the cluster file ([[cmg]] isolator = FILE, docs/isolators.md); "
                                          "--disturbance with --isolator is not supported"))
+    if args.cluster is not None:
+        single_only = [opt for opt, given in (
+            ("--plate-frf", args.plate_frf is not None), ("--plate-frf-node", args.plate_frf_node is not None),
+            ("--mount", args.mount is not None), ("--gimbal-azimuth", args.gimbal_azimuth != 90.0),
+            ("--wedge-tilt", args.wedge_tilt != 0.0), ("--cmg", args.cmg is not None), ("--set", bool(args.overrides)),
+            ("--plot-angle", args.plot_angle != 0.0), ("--uff", args.uff)) if given]
+        if single_only:
+            return exit_bad_input(ValueError(
+                f"{', '.join(single_only)}: for the single CMG; with --cluster each CMG's mount, orientation, "
+                "parameters and speed are given in the cluster file (docs/cluster.md)"))
     if args.cluster is not None and args.disturbance is not None:
         return exit_bad_input(ValueError("--disturbance with --cluster is not supported yet: run python -m "
                                          "pipelines.disturbance run for one CMG (docs/disturbance.md)"))

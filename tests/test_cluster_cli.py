@@ -288,3 +288,32 @@ def test_angle_grid_beyond_memory_is_refused_before_any_work(tmp_path, plate_pat
     err = capsys.readouterr().err
     assert "--angles" in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("option", [["--mount", "m1"], ["--gimbal-azimuth", "30"], ["--wedge-tilt", "10"],
+                                    ["--set", "speed_rpm=5000"], ["--plot-angle", "30"], ["--uff"],
+                                    ["--plate-frf", "x.uff"]])
+def test_single_cmg_options_with_a_cluster_are_refused(tmp_path, plate_path, capsys, option):
+    """An option of the single CMG given with --cluster would be ignored: it stops the run naming it, exit 2,
+    nothing written."""
+    f = tmp_path / "c.toml"
+    f.write_text(cluster_toml([cmg_entry(0)], envelope_angles=2, plate=str(plate_path)))
+    out = tmp_path / "o"
+    assert couple.main(["--cluster", str(f), "--out", str(out), "--quiet", *option]) == 2
+    err = capsys.readouterr().err
+    assert f"{option[0]}: for the single CMG" in err and "cluster file" in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def test_cluster_results_take_the_compression_option(tmp_path, plate_path):
+    """--compress gzip applies to the cluster's results.h5 too (the large transfers gzip-filtered, same values)."""
+    f = tmp_path / "c.toml"
+    f.write_text(cluster_toml([cmg_entry(0), cmg_entry(1)], envelope_angles=2, plate=str(plate_path)))
+    runs = {}
+    for c in ("none", "gzip"):
+        assert couple.main(["--cluster", str(f), "--out", str(tmp_path / c), "--quiet", "--no-plots",
+                            "--sweep", "3000:6000:3000", "--compress", c]) == 0
+        with h5py.File(tmp_path / c / "results.h5") as h:
+            runs[c] = (h["flexible/load_transfer"].compression, h["flexible/load_transfer"][()])
+    assert runs["none"][0] is None and runs["gzip"][0] == "gzip"
+    assert np.array_equal(runs["none"][1], runs["gzip"][1])
