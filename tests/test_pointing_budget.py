@@ -270,3 +270,22 @@ def test_payloads_of_a_cluster_file_text():
         cli.from_cluster_text(text, ["q1", "p2"])
     with pytest.raises(ValueError, match="--cluster: no \\[\\[payload\\]\\] tables"):
         cli.from_cluster_text("[[requirement]]\npayload = 'cam'\n", ["p1"])
+
+
+def test_single_cmg_results_need_gimbal_angle_zero(tmp_path, capsys):
+    """A one-CMG results file is read at its gimbal angle 0 (the operating angle); without that angle, or without
+    response points, the command stops naming what to rerun."""
+    rng = np.random.default_rng(1)
+    disp = (rng.standard_normal((1, 2, 6, 1)) + 1j * rng.standard_normal((1, 2, 6, 1))) * 1e-6
+    base = {"gimbal_angle_deg": np.array([30.0]), "cmg/name": np.array(["cmg"]), "cmg/line": np.array([0]),
+            "lines/frequency_hz": np.array([100.0]), "response_point/name": np.array(["p1", "p2"])}
+    (tmp_path / "p.toml").write_text(TOML)
+    write_results(tmp_path / "a30.h5", CoupleResults({**base, "flexible/point_disp_fundamental": disp,
+                                                      "flexible/reaction_load_fundamental": np.zeros((1, 1, 6, 1))},
+                                                     {}))
+    assert cli.main([str(tmp_path / "a30.h5"), "--payloads", str(tmp_path / "p.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "gimbal angle 0 (the operating configuration) is not among its --angles" in capsys.readouterr().err
+    write_results(tmp_path / "none.h5", CoupleResults(base, {}))
+    assert cli.main([str(tmp_path / "none.h5"), "--payloads", str(tmp_path / "p.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "has no response-point results" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
