@@ -35,7 +35,9 @@ class CMGSource:
     """One CMG on a mount of the structure (SI inside: rad, rad/s).
 
     ``params`` carry the wheel speed and the imbalance phases (``phase_rad`` already added);
-    ``R0`` [3, 3] frame 0 -> plate axes; ``gimbal_angle_rad`` the operating gimbal angle."""
+    ``R0`` [3, 3] frame 0 -> plate axes; ``gimbal_angle_rad`` the operating gimbal angle;
+    ``unit_load_1x`` [6] complex (frame g, per Omega^2: kg m, kg m^2), when given, the wheel's 1x flywheel
+    load in place of the parameters' imbalance (the h = 1 line of its disturbance model)."""
 
     name: str
     mount: str
@@ -43,6 +45,7 @@ class CMGSource:
     R0: np.ndarray
     gimbal_angle_rad: float = 0.0
     phase_rad: float = 0.0
+    unit_load_1x: np.ndarray | None = None
 
     @property
     def spin_rad_s(self) -> float:
@@ -68,11 +71,13 @@ class CMGSource:
         return bool(np.array_equal(self.R0, np.eye(3)))
 
     def imbalance_load(self, spin_rad_s=None) -> np.ndarray:
-        """Imbalance load on the flywheel COM, frame g, [6] (own speed) or [S, 6] for spins ``spin_rad_s`` [S]."""
+        """The 1x load on the flywheel COM (the imbalance, or ``unit_load_1x``), frame g, [6] (own speed) or
+        [S, 6] for spins ``spin_rad_s`` [S]."""
+        unit = cmg.imbalance_load(self.params, 1.0) if self.unit_load_1x is None else np.asarray(self.unit_load_1x)
         if spin_rad_s is None:
-            return cmg.imbalance_load(self.params)
+            return unit * self.spin_rad_s**2 if self.unit_load_1x is not None else cmg.imbalance_load(self.params)
         spin = np.asarray(spin_rad_s, dtype=float)
-        return cmg.imbalance_load(self.params, 1.0)[None, :] * spin[:, None] ** 2  # load ~ W^2
+        return unit[None, :] * spin[:, None] ** 2  # load ~ W^2
 
 
 def single_cmg(params: cmg.CMGParams, mount: str, name: str = "cmg", azimuth_deg: float = 90.0,

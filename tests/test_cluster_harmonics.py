@@ -204,3 +204,41 @@ def test_plate_mode_shares_cover_every_harmonic_tone(tmp_path, plate):
     assert parts.shape[0] == int(ok.sum()) == 5  # one decomposition per computed line, not per CMG
     ref = d["harmonics/point_disp"][ok].reshape(5, -1)
     assert np.abs(parts.sum(axis=1) - ref).max() <= 1e-8 * np.abs(ref).max()
+
+
+def test_the_1x_datasets_take_the_wheel_models_1x_line(tmp_path, plate):
+    """CMG 1's wheel model has three times the parameters' static imbalance and a 1x axial tone: the 1x datasets
+    (operating point, coherent sums, speed sweep at the operating speed) follow the model's h = 1 line, not the
+    parameters. Its operating mount loads and point motion equal the direct 18-DOF model driven by that 1x load
+    (1e-10) and the model's own h = 1 harmonic line (1e-12); CMG 2 (no file) keeps its parameters' imbalance."""
+    three = IMBALANCE.replace(f"static = {P0.static!r}", f"static = {3 * P0.static!r}")
+    (tmp_path / "w.toml").write_text(three + '[axial_force]\nunit = "N/(rad/s)^2"\nh = [1.0]\nC = [2e-7]\nphase_deg = [0.0]\n')
+    cluster = load_cluster(_cluster(tmp_path, "c.toml", ["w.toml", ""], speeds=(6000.0, 6000.0)))
+    assert cluster.cmgs[0].unit_load_1x is not None and cluster.cmgs[1].unit_load_1x is None
+    d, _ = analyse(cluster, plate[1], sweep_rpm=np.array([6000.0]))
+    plain, _ = analyse(load_cluster(_cluster(tmp_path, "p.toml", ["", ""], speeds=(6000.0, 6000.0))), plate[1])
+    k1 = int(np.flatnonzero((d["harmonics/source"] == "cmg1") & (d["harmonics/h"] == 1.0))[0])
+    for key in ("mount_load", "point_disp"):
+        ref = d[f"harmonics/{key}"][k1]
+        assert np.abs(d[f"operating/{key}"][0] - ref).max() <= 1e-12 * np.abs(ref).max(), key
+        # CMG 2 unchanged; CMG 1 three times the static imbalance plus the axial tone: clearly different
+        assert np.abs(d[f"operating/{key}"][1] - plain[f"operating/{key}"][1]).max() \
+            <= 1e-12 * np.abs(plain[f"operating/{key}"][1]).max(), key
+        assert np.abs(d[f"operating/{key}"][0]).max() > 1.5 * np.abs(plain[f"operating/{key}"][0]).max(), key
+    model = model_of(cluster, plate[1])
+    theta = model.operating_theta()
+    w = 6000.0 * math.pi / 30
+    load_g = d["harmonics/flywheel_load"][k1]
+
+    def force(j, w_, load_g=load_g):
+        out = np.zeros(18, complex)
+        if j == 0:
+            out[:6] = model.sources[0].T0 @ cmg.gimbal_rotation(theta[0]) @ load_g
+        return out
+
+    pts, loads = direct_response(model, theta, np.array([w / (2 * math.pi)]), force)
+    assert np.abs(d["operating/mount_load"][0] - loads[0]).max() <= 1e-10 * np.abs(loads[0]).max()
+    assert np.abs(d["operating/point_disp"][0].reshape(-1) - pts[0]).max() <= 1e-10 * np.abs(pts[0]).max()
+    # the 1x speed sweep at the operating speed is the operating point (every wheel at 6000 rpm)
+    sw = d["speed_sweep/flexible_load"][0, 0]  # [cmg, load, source]
+    assert np.abs(np.moveaxis(sw, -1, 0) - d["operating/mount_load"]).max() <= 1e-10 * np.abs(sw).max()
