@@ -20,7 +20,7 @@ import numpy as np
 
 from . import run as analysis
 from .closed_form import Coupled
-from .metrics import point_quantities
+from .metrics import point_quantities, pointing_jitter
 from .model import Model
 
 
@@ -47,11 +47,6 @@ def point_table(model: Model) -> dict[str, np.ndarray]:
     return {"response_point/name": np.array(st.point_names),
             "response_point/position": np.asarray(st.point_positions, dtype=float).reshape(-1, 3),
             "response_point/kind": np.array(st.point_kinds)}
-
-
-def pointing_jitter(theta: np.ndarray, axis: int = -1) -> np.ndarray:
-    """``|theta|`` (rad) of complex angular amplitudes (3 components along ``axis``): ``sqrt(sum |theta_k|^2)``."""
-    return np.sqrt(np.sum(np.abs(theta) ** 2, axis=axis))
 
 
 def speed_sweep(model: Model, theta: np.ndarray, rpm: np.ndarray) -> dict[str, np.ndarray]:
@@ -99,10 +94,10 @@ def fundamentals(model: Model, theta: np.ndarray) -> dict[str, np.ndarray]:
             "flexible/point_disp_fundamental": disp,
             "flexible/point_accel_fundamental": -w2 * disp,
             "flexible/point_amplitude_fundamental": np.moveaxis(np.abs(q), -1, -2),
-            "flexible/pointing_jitter_fundamental": pointing_jitter(q[..., 3:]),
+            "flexible/pointing_jitter_fundamental": pointing_jitter(q),
             "traditional/point_disp_fundamental": trad_p,
             "traditional/point_amplitude_fundamental": np.moveaxis(np.abs(q_trad), -1, -2),
-            "traditional/pointing_jitter_fundamental": pointing_jitter(q_trad[..., 3:]),
+            "traditional/pointing_jitter_fundamental": pointing_jitter(q_trad),
         })
     return d
 

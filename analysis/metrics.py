@@ -27,6 +27,12 @@ def point_quantities(point_disp: np.ndarray, omega) -> np.ndarray:
     return q
 
 
+def pointing_jitter(q: np.ndarray) -> np.ndarray:
+    """``|theta| = sqrt(|thx|^2 + |thy|^2 + |thz|^2)`` (rad) of point quantities (complex, or their
+    amplitudes) ``q`` [..., 6] -> [...]."""
+    return np.sqrt(np.sum(np.abs(q[..., 3:]) ** 2, axis=-1))
+
+
 def coherent(q: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
     """(amplitude with the given phases ``|sum q|``, worst case over relative phases ``sum |q|``)."""
     return np.abs(q.sum(axis=axis)), np.abs(q).sum(axis=axis)

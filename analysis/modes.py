@@ -52,11 +52,12 @@ def coupled_modes(sources: Sequence[CMGSource], mounts: Sequence[int], theta: np
     L = np.zeros((nb + nq, n))  # plate coordinates [u_b, q] from z = [cmg 18 each, free boundary DOFs, q]
     L[free_b, 18 * N + np.arange(len(free_b))] = 1.0
     L[nb:, 18 * N + len(free_b):] = np.eye(nq)
+    # Q_i [18, 18]: source i's three 6-DOF nodes from frame 0 to plate axes (its DOFs are taken in plate axes)
+    Q = [None if c.upright else np.kron(np.eye(3), c.T0) for c in sources]
     embed = []  # S_i [6, 18]: motion of source i's c2 in plate axes
     for i, (c, k, iso) in enumerate(zip(sources, mounts, isolators)):
         E = mount_embedding(c.params)  # u_c2 = P(r_c2) u_c1, frame 0
-        # the CMG's DOFs are taken in plate axes (z = Q z_0 below): u_c2 (plate axes) = T0 E Q^T z
-        embed.append(E if c.upright else c.T0 @ E @ np.kron(np.eye(3), c.T0).T)
+        embed.append(E if Q[i] is None else c.T0 @ E @ Q[i].T)  # u_c2 (plate axes) = T0 E Q^T z
         if iso is None:
             L[6 * k:6 * k + 6, 18 * i:18 * i + 18] = embed[i]
     plate_terms = [L.T @ Mp @ L, L.T @ Cp @ L, None, L.T @ Kp @ L]
@@ -81,10 +82,9 @@ def coupled_modes(sources: Sequence[CMGSource], mounts: Sequence[int], theta: np
         full = [np.zeros((n, n)) for _ in range(4)]
         for i, c in enumerate(sources):
             mats = cmg.assembled_matrices(c.params, c.spin_rad_s, float(t[i]), base="free", frame="0")[:4]
-            Q = np.eye(18) if c.upright else np.kron(np.eye(3), c.T0)
             sl = slice(18 * i, 18 * i + 18)
             for z, a in zip(full, mats):
-                z[sl, sl] = a if c.upright else Q @ a @ Q.T
+                z[sl, sl] = a if Q[i] is None else Q[i] @ a @ Q[i].T
         for z, p in zip(full, plate_terms):
             if p is not None:
                 z += p

@@ -73,11 +73,15 @@ class CMGSource:
     def imbalance_load(self, spin_rad_s=None) -> np.ndarray:
         """The 1x load on the flywheel COM (the imbalance, or ``unit_load_1x``), frame g, [6] (own speed) or
         [S, 6] for spins ``spin_rad_s`` [S]."""
-        unit = cmg.imbalance_load(self.params, 1.0) if self.unit_load_1x is None else np.asarray(self.unit_load_1x)
-        if spin_rad_s is None:
-            return unit * self.spin_rad_s**2 if self.unit_load_1x is not None else cmg.imbalance_load(self.params)
-        spin = np.asarray(spin_rad_s, dtype=float)
-        return unit[None, :] * spin[:, None] ** 2  # load ~ W^2
+        if self.unit_load_1x is None:
+            if spin_rad_s is None:
+                return cmg.imbalance_load(self.params)
+            unit = cmg.imbalance_load(self.params, 1.0)
+        else:
+            unit = np.asarray(self.unit_load_1x)
+            if spin_rad_s is None:
+                return unit * self.spin_rad_s**2
+        return unit[None, :] * np.asarray(spin_rad_s, dtype=float)[:, None] ** 2  # load ~ W^2
 
 
 def single_cmg(params: cmg.CMGParams, mount: str, name: str = "cmg", azimuth_deg: float = 90.0,

@@ -112,6 +112,11 @@ class HarmonicLines:
     unit_load: NDArray[np.complex128]
     labels: tuple[str, ...]
 
+    def unit_load_at(self, h: float) -> NDArray[np.complex128]:
+        """The flywheel load per Omega^2 [6] of line ``h`` (zero when the model has no tone there)."""
+        k = np.flatnonzero(np.isclose(self.h, h, rtol=0.0, atol=1e-12))
+        return self.unit_load[k].sum(axis=0) if k.size else np.zeros(6, complex)
+
     def frequency_hz(self, rpm: ArrayLike) -> NDArray[np.float64]:
         """Line frequencies h Omega / 2 pi, [S, L] for speeds ``rpm`` [S]."""
         return np.asarray(rpm, dtype=float)[:, None] / 60.0 * self.h[None, :]

@@ -35,8 +35,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import cmg
 from analysis.sources import CMGSource, mounting_rotation
 from common.files import read_toml
@@ -120,14 +118,6 @@ def _isolator(item: dict, i: int, base_dir: Path):
         raise ClusterError(f"cmg.{i}.isolator: {exc}") from None
 
 
-def one_x_unit_load(model) -> np.ndarray:
-    """The h = 1 line of a wheel disturbance model: flywheel load per Omega^2 [6] complex (frame g; zero when
-    the model has no 1x tone)."""
-    ln = model.lines()
-    k = np.flatnonzero(np.isclose(ln.h, 1.0, rtol=0.0, atol=1e-12))
-    return ln.unit_load[k].sum(axis=0) if k.size else np.zeros(6, complex)
-
-
 def _disturbance(item: dict, i: int, base_dir: Path, phase_rad: float):
     """The ``disturbance`` file of ``[[cmg]]`` number i (docs/disturbance.md), every tone phase + ``phase_rad``;
     or None."""
@@ -204,7 +194,7 @@ def parse_cluster(data: dict, base_dir: Path, source_toml: str = "") -> Cluster:
     isolators = tuple(_isolator(item, i, base_dir) for i, item in enumerate(entries))
     disturbances = tuple(_disturbance(item, i, base_dir, c.phase_rad) for i, (item, c) in enumerate(zip(entries, cmgs)))
     # a CMG with a wheel model: its 1x datasets (operating point, sums, envelope, sweeps) take the model's h = 1 line
-    cmgs = tuple(c if d is None else replace(c, unit_load_1x=one_x_unit_load(d)) for c, d in zip(cmgs, disturbances))
+    cmgs = tuple(c if d is None else replace(c, unit_load_1x=d.lines().unit_load_at(1.0)) for c, d in zip(cmgs, disturbances))
     names = [c.name for c in cmgs]
     for i, n in enumerate(names):
         if n in names[:i]:

@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from analysis.metrics import pointing_jitter
 from common.files import atomic_write
 
 URAD = 1e6
@@ -75,16 +76,11 @@ def _save(fig, path: Path) -> Path:
     return out
 
 
-def angular_magnitude(amp: np.ndarray) -> np.ndarray:
-    """``sqrt(|thx|^2 + |thy|^2 + |thz|^2)`` (rad) from amplitudes [..., 6]."""
-    return np.sqrt(np.sum(amp[..., 3:] ** 2, axis=-1))
-
-
 def theta_envelope_max(d: dict) -> np.ndarray:
     """[P] the true maximum of |theta| (rad) over the gimbal configurations and the lines, given phases:
     |theta| of each configuration first, then the maximum (not the magnitude of the per-component maxima
     ``envelope/max``, which are reached in different configurations)."""
-    return angular_magnitude(d["envelope/amplitude"]).max(axis=(0, 1))
+    return pointing_jitter(d["envelope/amplitude"]).max(axis=(0, 1))
 
 
 def plot_jitter_vs_angle(path: Path, d: dict) -> Path:
@@ -96,7 +92,7 @@ def plot_jitter_vs_angle(path: Path, d: dict) -> Path:
     for j, ax in enumerate(axes[0]):
         li = d["cmg/line"][j]
         for p, point in enumerate(points):
-            ax.plot(grid, angular_magnitude(d["angle_sweep/point_amplitude"][li, j, :, p]) * URAD, "o-", ms=3,
+            ax.plot(grid, pointing_jitter(d["angle_sweep/point_amplitude"][li, j, :, p]) * URAD, "o-", ms=3,
                     label=point)
         ax.axvline(d["cmg/gimbal_angle_deg"][j] % 360, color="0.6", lw=0.8, ls="--")
         ax.set_title(f"{names[j]} swept ({d['lines/frequency_hz'][li]:g} Hz line)", fontsize=9)
@@ -118,7 +114,7 @@ def plot_envelope_histogram(path: Path, d: dict) -> Path:
     fig, axes = plt.subplots(1, L, figsize=(6 * L, 3.6), squeeze=False)
     n_conf = d["envelope/configurations"].shape[0]
     for li, ax in enumerate(axes[0]):
-        mags = angular_magnitude(d["envelope/amplitude"][li]) * URAD  # [C, P]
+        mags = pointing_jitter(d["envelope/amplitude"][li]) * URAD  # [C, P]
         bins = np.linspace(0.0, mags.max() * 1.02, 60)
         for p, point in enumerate(points):
             ax.hist(mags[:, p], bins=bins, histtype="step", lw=1.4,

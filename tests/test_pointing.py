@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from analysis.metrics import coherent, point_quantities
-from pipelines.cluster_report import angular_magnitude
+from analysis.metrics import pointing_jitter as angular_magnitude
 from pointing import timedomain
 from pointing.indices import IndexSpec, index_mean_square, tone_peak, worst_case
 from pointing.los import apply_sensitivity, boresight_axes, boresight_sensitivity, los_amplitude, rotation_sensitivity

@@ -244,7 +244,8 @@ def test_broadband_alone_is_gaussian_and_adds_to_the_tones():
 def test_cluster_envelope_definitions():
     """The panel map's value is the true maximum of |theta| over the configurations: reached by one of them,
     not exceeded by any, and below the magnitude of the per-component maxima (reached in different ones)."""
-    from pipelines.cluster_report import angular_magnitude, jitter_table, theta_envelope_max
+    from analysis.metrics import pointing_jitter as angular_magnitude
+    from pipelines.cluster_report import jitter_table, theta_envelope_max
 
     rng = np.random.default_rng(3)
     amp = np.abs(rng.standard_normal((2, 50, 3, 6)))  # [L, C, P, 6]

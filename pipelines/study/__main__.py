@@ -47,9 +47,6 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         spec = load_spec(args.study)
-        if args.workers is not None and args.workers < 0:
-            raise StudyError(f"--workers {args.workers}: expected 0 (no Dask: run in this process) or a positive "
-                             "number of worker processes")
         out = args.out or Path("out") / f"study_{spec.name}"
         from .runner import run_study
 

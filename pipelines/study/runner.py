@@ -197,29 +197,14 @@ def run_study(spec: StudySpec, out: str | Path, *, cache: str | Path, scheduler:
         if failed_now:
             store.record_cases(failed_now, {})
             n_failed = len(failed_now)
+        tally = _Tally(store, digest_of, len(pending) - n_failed, len(cases), len(finished) + n_failed, progress,
+                       on_result)
         if serial:
-            n_done, n_failed_here, n_built = _run_here(groups, cache, store, digest_of, len(pending) - n_failed,
-                                                       len(cases), len(finished) + n_failed, progress, on_result)
-            n_failed += n_failed_here
-            groups = {}
-        tag = spec.digest()[:8]
-        futures = []
-        for d, members in groups.items():
-            first = members[0]
-            if is_cached(cache, d):
-                plate: Any = {"digest": d, "path": str(cached_path(cache, d)), "built": False,
-                              "build_time_s": 0.0, "error": ""}
-            else:
-                plate = client.submit(ensure_plate, first["plate"], first["plate_config"], str(cache),
-                                      key=f"plate-{d[:16]}-{tag}", pure=False)
-                futures.append(plate)
-            for chunk in _chunks(members, chunk_size(len(pending), _n_workers(client))):
-                futures.append(client.submit(run_cases, chunk, plate,
-                                             key=f"cases-{spec.name}-{chunk[0]['case_id']}-{tag}", pure=False))
-        if not serial:
-            n_done, n_failed_here, n_built = _collect(futures, store, digest_of, len(pending) - n_failed,
-                                                      len(cases), len(finished) + n_failed, progress, on_result)
-            n_failed += n_failed_here
+            _run_here(groups, cache, len(pending), tally)
+        else:
+            _run_on_dask(client, groups, cache, len(pending), spec.name, spec.digest()[:8], tally)
+        n_done, n_failed_here, n_built = tally.close()
+        n_failed += n_failed_here
     finally:
         if client is not None:
             client.close()
@@ -294,28 +279,40 @@ class _Tally:
         return self.done, self.failed, self.built
 
 
-def _collect(futures, store: StudyStore, digest_of: dict[int, str], n_pending: int, n_total: int,
-             n_before: int, progress: bool, on_result) -> tuple[int, int, int]:
+def _cached_plate(cache: Path, digest: str) -> dict[str, Any] | None:
+    """The `ensure_plate` record of a plate already in the cache (nothing to build), else None."""
+    if not is_cached(cache, digest):
+        return None
+    return {"digest": digest, "path": str(cached_path(cache, digest)), "built": False, "build_time_s": 0.0, "error": ""}
+
+
+def _run_on_dask(client, groups: dict[str, list[dict]], cache: Path, n_pending: int, name: str, tag: str,
+                 tally: _Tally) -> None:
+    """Each plate not cached built by one task, its cases in chunks that depend on it (task keys named by the
+    study ``name`` and its digest ``tag``); results journalled as they arrive."""
     from distributed import as_completed
 
-    tally = _Tally(store, digest_of, n_pending, n_total, n_before, progress, on_result)
+    futures = []
+    for d, members in groups.items():
+        plate: Any = _cached_plate(cache, d)
+        if plate is None:
+            plate = client.submit(ensure_plate, members[0]["plate"], members[0]["plate_config"], str(cache),
+                                  key=f"plate-{d[:16]}-{tag}", pure=False)
+            futures.append(plate)
+        for chunk in _chunks(members, chunk_size(n_pending, _n_workers(client))):
+            futures.append(client.submit(run_cases, chunk, plate, key=f"cases-{name}-{chunk[0]['case_id']}-{tag}",
+                                         pure=False))
     for fut in as_completed(futures):
         tally.add(fut.result())
-    return tally.close()
 
 
-def _run_here(groups: dict[str, list[dict]], cache: Path, store: StudyStore, digest_of: dict[int, str],
-              n_pending: int, n_total: int, n_before: int, progress: bool, on_result) -> tuple[int, int, int]:
+def _run_here(groups: dict[str, list[dict]], cache: Path, n_pending: int, tally: _Tally) -> None:
     """``--workers 0``: each plate built (or taken from the cache) in this process, then its cases, in chunks
     journalled as they finish (the same records as the Dask path)."""
-    tally = _Tally(store, digest_of, n_pending, n_total, n_before, progress, on_result)
     for d, members in groups.items():
-        first = members[0]
-        if is_cached(cache, d):
-            plate = {"digest": d, "path": str(cached_path(cache, d)), "built": False, "build_time_s": 0.0, "error": ""}
-        else:
-            plate = ensure_plate(first["plate"], first["plate_config"], str(cache))
+        plate = _cached_plate(cache, d)
+        if plate is None:
+            plate = ensure_plate(members[0]["plate"], members[0]["plate_config"], str(cache))
             tally.add(plate)
         for chunk in _chunks(members, chunk_size(n_pending, 1)):
             tally.add(run_cases(chunk, plate))
-    return tally.close()
